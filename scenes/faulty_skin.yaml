@@ -9,4 +9,4 @@ faults:
   pad_dropout: 0.1       # fraction of time each pad reads nothing
   dropout_s: 0.4         # mean length of a dropout (s)
   ft_bias: 5.0           # N, removed by zeroing
-detector: {kind: sigma, k: 5, window: 30, min_delta: 1.5}
+detector: {kind: sigma, k: 5, window: 30, threshold: 1.5}

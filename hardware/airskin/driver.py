@@ -3,11 +3,11 @@
 :class:`AirskinSkin` implements :class:`~hardware.interfaces.Skin` on top of
 any :class:`SkinTransport` (the UDP receiver of :mod:`hardware.airskin.udp` is
 the one shipped). The rig calls :meth:`AirskinSkin.poll` once per control
-cycle: every frame that arrived since the last cycle goes through the pad's
-:class:`~hardware.touch.TouchDetector` (the authors' mean-plus-k-sigma rule over
-the last 30 samples, with a threshold and hysteresis; the simulated skin runs a
-vectorised variant of the same rule in :mod:`hardware.sim.skin`), so no 30 Hz
-sample is skipped when the tree ticks slower or faster.
+cycle: every frame that arrived since the last cycle goes through the touch
+detector of :mod:`hardware.touch` (the authors' mean-plus-k-sigma rule over
+the last 30 samples, with a threshold and hysteresis; the simulated skin runs
+the very same :class:`~hardware.touch.TouchArray`), so no 30 Hz sample is
+skipped when the tree ticks slower or faster.
 :meth:`AirskinSkin.health` says why the skin cannot be trusted (no data, data
 too old, the controller's fault flag); the real rig stops the arm on it.
 """
@@ -122,12 +122,11 @@ class AirskinSkin:
 
     def readings(self) -> list[PadReading]:
         """The latest pressure and contact flag of every pad."""
-        det = self.bank.detectors
         return [
             PadReading(
                 name=p.name,
                 pressure=self._pressure[p.name],
-                contact=det[p.name].contact,
+                contact=self.bank.contact(p.name),
                 stamp=self._stamp[p.name],
             )
             for p in self._pads

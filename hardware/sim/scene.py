@@ -9,7 +9,7 @@ A scene is data, so an experiment is a list of scenes. Scene files are YAML::
       - {type: block, xy: [0.25, 0.75], yaw_deg: 45}
     noise: {skin: 0.15, ft: 0.4}   # standard deviations (N)
     faults: {pad_dropout: 0.05, dropout_s: 0.3}
-    detector: {kind: sigma, k: 5, window: 30}
+    detector: {kind: sigma, k: 5, threshold: 1.0}
 
 Every mistake is reported as ``path:line:col: message`` (a
 :class:`~hardware.errors.HardwareInputError`): YAML syntax, unknown keys (with
@@ -32,6 +32,7 @@ import yaml
 from hardware.errors import HardwareInputError
 from hardware.sim.arena import BASKET, ROBOT_BASE_RADIUS, TABLE
 from hardware.sim.objects import OBJECT_TYPES
+from hardware.touch import KINDS, TouchParams
 
 __all__ = [
     "ObjectSpec",
@@ -61,15 +62,21 @@ DEFAULT_FAULTS: dict[str, Any] = {
     "ft_noise": 0.0,
     "ft_bias": 2.0,
 }
-#: The per-pad touch detector. ``sigma``: the authors' detector, contact when a sample
-#: exceeds the mean of the last ``window`` samples by ``k`` standard deviations (and by
-#: at least ``min_delta``); ``threshold``: contact when a sample exceeds ``threshold``.
+#: The per-pad touch detector, :class:`hardware.touch.TouchParams` (the same detector
+#: the real AIRSKIN driver runs). ``sigma``: the authors' detector, contact when a sample
+#: exceeds the mean of the last ``window`` samples by ``k`` standard deviations and by at
+#: least ``threshold`` (N); it ends when the rise falls below ``release_ratio * threshold``;
+#: for the first ``warmup`` samples after a reset the baseline is ``rest``.
+#: ``threshold``: contact when a sample exceeds ``rest`` by ``threshold``.
 DEFAULT_DETECTOR: dict[str, Any] = {
     "kind": "sigma",
     "k": 5.0,
+    "threshold": 1.0,
     "window": 30,
-    "min_delta": 1.0,
-    "threshold": 1.5,
+    "min_std": 0.01,
+    "warmup": 10,
+    "release_ratio": 0.5,
+    "rest": 0.0,
 }
 #: Rates in Hz of rig time: physics substeps (150 Hz: a 50 Hz tick is exactly three),
 #: skin samples (30 Hz, as the paper's controller), F/T samples (at most the physics rate).
@@ -465,20 +472,29 @@ def _detector(doc: _Doc, node: yaml.Node) -> dict[str, Any]:
     for key, (_kn, vn) in doc.mapping(node, "detector", tuple(DEFAULT_DETECTOR)).items():
         if key == "kind":
             v = doc.value(vn)
-            if v not in ("sigma", "threshold"):
+            if v not in KINDS:
                 raise doc.error(
                     vn, f"detector.kind must be 'sigma' or 'threshold', got {_kind(vn)}"
                 )
             out[key] = v
-        elif key == "window":
+        elif key in ("window", "warmup"):
             v = doc.value(vn)
-            if isinstance(v, bool) or not isinstance(v, int) or not 3 <= v <= 1000:
+            lo = 2 if key == "window" else 1
+            if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= 1000:
                 raise doc.error(
-                    vn, f"detector.window must be an integer in [3, 1000], got {_kind(vn)}"
+                    vn, f"detector.{key} must be an integer in [{lo}, 1000], got {_kind(vn)}"
                 )
             out[key] = int(v)
+        elif key == "release_ratio":
+            out[key] = _number(doc, vn, "detector.release_ratio", 0.0, 1.0)
+        elif key == "rest":
+            out[key] = _number(doc, vn, "detector.rest")
         else:
             out[key] = _number(doc, vn, f"detector.{key}", 0.0)
+    try:
+        TouchParams(**{**DEFAULT_DETECTOR, **out})
+    except ValueError as exc:
+        raise doc.error(node, f"detector: {exc}") from None
     return out
 
 

@@ -15,10 +15,12 @@ sensor. Samples come at ``rates.skin_hz`` (30 Hz, as the paper's controller)
 of rig time, whatever the tick rate. Faults from the scene: dropout bursts
 (temporary false negatives), dead pads, extra noise.
 
-The touch detector per pad is the authors' (mean of the last ``window``
-samples plus ``k`` standard deviations, and at least ``min_delta``) or a
-plain threshold; the baseline window is frozen while a pad is in contact, so a
-contact stays reported until the pressure drops or :meth:`SimSkin.reset_detector`.
+The touch detector is the real driver's, :class:`hardware.touch.TouchArray`
+over the ten pads (the authors' mean of the last ``window`` samples plus ``k``
+standard deviations, at least ``threshold``, with hysteresis), configured by
+the scene's ``detector``; the baseline window is frozen while a pad is in
+contact, so a contact stays reported until the pressure drops or
+:meth:`SimSkin.reset_detector`.
 """
 
 from __future__ import annotations
@@ -30,8 +32,9 @@ import numpy as np
 
 from hardware.footprint import footprint_from_matrix
 from hardware.interfaces import Footprint, PadGeometry, PadReading
+from hardware.touch import TouchArray, TouchParams
 
-__all__ = ["PADS", "PAD_NAMES", "PAD_LINKS", "TouchDetector", "SimSkin", "pad_matrix"]
+__all__ = ["PADS", "PAD_NAMES", "PAD_LINKS", "SimSkin", "pad_matrix"]
 
 # Tube centre lines in the link frames (along the joint axis, like the real UR10e's
 # shoulder/elbow offsets) and the radius at which the pads' inner faces sit.
@@ -134,81 +137,6 @@ def pad_matrix(pad: PadGeometry) -> np.ndarray:
     return T
 
 
-class TouchDetector:
-    """The contact decision of a bank of pads over their recent samples (vectorised).
-
-    ``kind="sigma"``: the authors' detector, a sample is a contact when it
-    exceeds the mean of that pad's previous ``window`` samples by ``k``
-    standard deviations and by at least ``min_delta``; until ``min(window, 10)``
-    samples have been seen it falls back to ``threshold``. ``kind="threshold"``:
-    a sample above ``threshold`` is a contact. A pad's baseline is not updated
-    while it is in contact.
-    """
-
-    def __init__(
-        self,
-        n: int = 1,
-        kind: str = "sigma",
-        k: float = 5.0,
-        window: int = 30,
-        min_delta: float = 1.0,
-        threshold: float = 1.5,
-    ) -> None:
-        self.kind = kind
-        self.k = float(k)
-        self.window = int(window)
-        self.min_delta = float(min_delta)
-        self.threshold = float(threshold)
-        self.size = int(n)
-        self.buf = np.zeros((self.window, self.size))
-        self.count = np.zeros(self.size, dtype=int)
-        self.pos = np.zeros(self.size, dtype=int)
-        self._cols = np.arange(self.size)
-        self._warm = min(self.window, 10)
-        self.reset()
-
-    def reset(self) -> None:
-        """Forget every baseline."""
-        self.count[:] = 0
-        self.pos[:] = 0
-        self.buf[:] = 0.0
-        self.sum = np.zeros(self.size)
-        self.sumsq = np.zeros(self.size)
-        self.contact = np.zeros(self.size, dtype=bool)
-        self._updates = 0
-
-    def update(self, x: np.ndarray) -> np.ndarray:
-        """Feed one sample per pad; returns (and keeps) the contact decisions."""
-        x = np.asarray(x, dtype=float).reshape(self.size)
-        if self.kind == "threshold":
-            self.contact = x > self.threshold
-            return self.contact
-        n = self.count
-        nn = np.maximum(n, 1)
-        mean = self.sum / nn
-        std = np.sqrt(np.maximum(self.sumsq / nn - mean * mean, 0.0))
-        hit = np.where(
-            n < self._warm, x > self.threshold, x > mean + np.maximum(self.k * std, self.min_delta)
-        )
-        self.contact = hit
-        keep = ~hit
-        cols = self._cols[keep] if not keep.all() else self._cols
-        if cols.size:
-            pos = self.pos[cols]
-            old = self.buf[pos, cols]  # zero while the window is not yet full
-            new = x[cols]
-            self.buf[pos, cols] = new
-            self.sum[cols] += new - old
-            self.sumsq[cols] += new * new - old * old
-            self.pos[cols] = (pos + 1) % self.window
-            self.count[cols] = np.minimum(n[cols] + 1, self.window)
-        self._updates += 1
-        if self._updates % 1000 == 0:  # running sums drift by rounding: recompute now and then
-            self.sum = self.buf.sum(axis=0)
-            self.sumsq = (self.buf * self.buf).sum(axis=0)
-        return hit
-
-
 class SimSkin:
     """The skin of the simulated rig (implements :class:`hardware.interfaces.Skin`).
 
@@ -247,8 +175,9 @@ class SimSkin:
         self._dropout = float(faults.get("pad_dropout", 0.0))
         self._dropout_s = float(faults.get("dropout_s", 0.3))
         self._dead = np.array([p.name in set(faults.get("dead_pads", [])) for p in PADS])
-        self._detector_cfg = dict(detector)
-        self._detector = TouchDetector(len(PADS), **self._detector_cfg)
+        #: The touch detector's settings (the scene's ``detector``).
+        self.detector_params = TouchParams(**detector)
+        self._detector = TouchArray(len(PADS), self.detector_params)
         n = len(PADS)
         self._acc = np.zeros(n)
         self._force_now = np.zeros(n)

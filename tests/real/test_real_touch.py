@@ -6,8 +6,10 @@ import math
 import random
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from hardware.touch import TouchBank, TouchDetector, TouchParams
+from hardware.touch import TouchArray, TouchBank, TouchDetector, TouchParams
 
 
 def feed(det: TouchDetector, values: list[float]) -> list[bool]:
@@ -57,7 +59,7 @@ def test_non_finite_samples_are_ignored() -> None:
     feed(det, [0.0] * 10)
     assert det.update(math.nan) is False
     assert det.update(math.inf) is False
-    assert len(det._window) == 10
+    assert det.samples == 10
 
 
 def test_reset_forgets_baseline_and_contact() -> None:
@@ -84,3 +86,60 @@ def test_bank_reports_pads_in_order_and_ignores_unknown_names() -> None:
 def test_bad_params_are_refused(kwargs: dict) -> None:
     with pytest.raises(ValueError):
         TouchParams(**kwargs)
+
+
+def _reference(params: TouchParams, samples: list[list[float]]) -> list[list[bool]]:
+    """The rule written out per pad in plain Python: the spec the vectorised array must meet."""
+    n = len(samples[0])
+    windows: list[list[float]] = [[] for _ in range(n)]
+    contact = [False] * n
+    out = []
+    for row in samples:
+        for i, x in enumerate(row):
+            if not math.isfinite(x):
+                continue
+            w = windows[i]
+            if params.kind == "threshold" or len(w) < params.warmup:
+                mean, std = params.rest, params.min_std
+            else:
+                mean = math.fsum(w) / len(w)
+                std = max(math.sqrt(math.fsum((v - mean) ** 2 for v in w) / len(w)), params.min_std)
+            rise = x - mean
+            if contact[i]:
+                contact[i] = rise >= params.release_ratio * params.threshold
+            else:
+                contact[i] = rise > params.threshold and (
+                    params.kind == "threshold" or rise > params.k * std
+                )
+            if not contact[i] and params.kind != "threshold":
+                w.append(x)
+                del w[: -params.window]
+        out.append(list(contact))
+    return out
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.integers(1, 4),
+    st.integers(0, 2**31),
+    st.sampled_from(["sigma", "threshold"]),
+    st.floats(0.05, 1.0),
+)
+def test_vectorised_array_equals_the_rule_written_per_pad(
+    n: int, seed: int, kind: str, noise: float
+) -> None:
+    # Noise, presses, releases, NaN gaps and 3000 samples (past the sums' periodic recompute).
+    rng = random.Random(seed)
+    params = TouchParams(k=3.0, threshold=0.5, window=12, warmup=4, kind=kind)
+    samples = []
+    for t in range(3000):
+        press = (t // 150) % 3 == 2
+        row = [rng.gauss(2.0 if press and i % 2 == 0 else 0.0, noise) for i in range(n)]
+        if rng.random() < 0.02:
+            row[rng.randrange(n)] = math.nan
+        samples.append(row)
+    array = TouchArray(n, params)
+    got = [array.update(row).tolist() for row in samples]
+    want = _reference(params, samples)
+    mismatches = [t for t, (g, w) in enumerate(zip(got, want, strict=True)) if g != w]
+    assert not mismatches, f"first mismatch at sample {mismatches[:1]}"

@@ -18,7 +18,9 @@ from hardware.sim import (
     SimRig,
     stretched_q,
 )
-from hardware.sim.skin import PAD_NAMES, PADS, TouchDetector, pad_matrix
+from hardware.sim.scene import DEFAULT_DETECTOR
+from hardware.sim.skin import PAD_NAMES, PADS, pad_matrix
+from hardware.touch import TouchArray, TouchBank, TouchParams
 
 
 @pytest.fixture(scope="module")
@@ -132,19 +134,54 @@ def test_samples_at_30_hz_whatever_the_tick(empty_rig: SimRig) -> None:
         assert rig.clock.now() - rig.skin.readings()[0].stamp < 1 / 30 + 0.004
 
 
+def test_sim_skin_runs_the_shared_touch_detector(empty_rig: SimRig) -> None:
+    # The simulated skin's detector is hardware.touch's, set from the scene.
+    assert isinstance(empty_rig.skin._detector, TouchArray)
+    assert empty_rig.skin.detector_params == TouchParams(**DEFAULT_DETECTOR)
+
+
+def test_sim_contacts_match_the_real_drivers_bank_on_the_same_pressures(
+    empty_rig: SimRig,
+) -> None:
+    # Feed every simulated sample to the real driver's TouchBank: the flags agree sample by sample.
+    rig = empty_rig
+    rig.reset()
+    rig.set_joint_positions(STRETCHED_UP_Q)
+    bank = TouchBank(PAD_NAMES, rig.skin.detector_params)
+    seen, flags = 0, []
+    box = None
+    for step in range(90):
+        if step == 40:
+            box = _press(rig, "forearm_top", 15.0)
+        if step == 70 and box is not None:
+            p.removeBody(box, physicsClientId=rig._client)
+        rig.advance(1.0 / 30.0)
+        if rig.skin.sample_count > seen:
+            seen = rig.skin.sample_count
+            readings = rig.skin.readings()
+            real = bank.update({r.name: r.pressure for r in readings})
+            assert real == [r.name for r in readings if r.contact]
+            flags.append(bool(real))
+    assert any(flags) and not flags[0] and not flags[-1], "it saw the press and its end"
+
+
 def test_touch_detector_sigma_and_threshold() -> None:
     rng = np.random.default_rng(0)
-    det = TouchDetector(2, kind="sigma", k=5.0, window=30, min_delta=1.0, threshold=1.5)
+    det = TouchArray(2, TouchParams(**DEFAULT_DETECTOR))
     fired = [det.update(rng.normal(0, 0.2, 2)).any() for _ in range(300)]
     assert not any(fired), "noise alone never fires"
     assert det.update(np.array([2.0, 0.0])).tolist() == [True, False]
     assert det.update(np.array([2.0, 0.0])).tolist() == [True, False], (
         "the baseline freezes during contact"
     )
+    assert det.update(np.array([0.7, 0.0])).tolist() == [True, False], "hysteresis holds it"
+    assert det.update(np.array([0.3, 0.0])).tolist() == [False, False], "and then lets go"
     det.reset()
-    assert det.update(np.array([1.0, 2.0])).tolist() == [False, True], "warm-up uses the threshold"
-    thr = TouchDetector(1, kind="threshold", threshold=1.5)
+    assert det.update(np.array([0.9, 1.2])).tolist() == [False, True], "warm-up: rise over rest"
+    thr = TouchArray(1, TouchParams(kind="threshold", threshold=1.5))
     assert thr.update(np.array([1.6])).tolist() == [True]
+    assert thr.update(np.array([1.0])).tolist() == [True]
+    assert thr.update(np.array([0.5])).tolist() == [False]
 
 
 def test_dropout_and_dead_pads_are_false_negatives() -> None:
