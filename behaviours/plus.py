@@ -441,12 +441,37 @@ class ProbeShapeFT(DrivesArm):
             self.streak = 0
         return self.streak >= max(p.debounce, 1)
 
+    def _reachable_start(self, s: np.ndarray, e: np.ndarray) -> np.ndarray | None:
+        """The probe start, pulled up to 12 cm along the line while the arm cannot reach it.
+
+        A footprint at the table's far end puts the search start beyond the UR10e's
+        reach at the transit height; a start a little nearer still begins behind
+        the object's far side (the footprint is inflated beyond the object).
+        """
+        arm = self.rig.arm
+        q = tuple(float(v) for v in geo.probe_down_quat(geo.unit(e - s)))
+        d = geo.unit(e - s)
+        top = max(self.transit_z, float(arm.tcp_pose().xyz[2]))  # as _probe_legs moves
+        for pull in np.arange(0.0, 0.1201, 0.02):
+            t = s + d * pull
+            if arm.reachable(Pose((t[0], t[1], top), q)) and arm.reachable(
+                Pose((t[0], t[1], self.probe_z), q)
+            ):
+                return t
+        return None
+
     def _start_next(self) -> None:
         while self.queue:
             s, e, kind, tries = self.queue.pop(0)
-            if not self.rig.arm.reachable(Pose((s[0], s[1], self.probe_z))):
+            t = self._reachable_start(s, e)
+            if t is None:
                 self.notes.append(f"{kind} probe start unreachable")
                 continue
+            if np.linalg.norm(t - s) > 1e-9:
+                self.notes.append(
+                    f"{kind} probe start pulled {np.linalg.norm(t - s) * 100:.0f} cm in"
+                )
+                s = t
             self.current = (s, e, kind, tries)
             self.runner = LegRunner(self.rig.arm, self.rig.clock, self._probe_legs(s, e))
             return
@@ -712,11 +737,20 @@ class RankedGraspParams:
         0.015, "A closed width this close to the fitted length is a face grasp too (m)."
     )
     home_speed: float = _doc(1.2, "Joint speed of the move to the tool-down home (rad/s).")
+    unwind_speed: float = _doc(
+        2.5, "Joint speed of wrist 3's full turn back towards its home angle (rad/s)."
+    )
+    basket_margin: float = _doc(
+        0.06, "An arm corridor this close to the basket's walls is blocked (m)."
+    )
     home_accel: float = _doc(2.0, "Joint acceleration of that move (rad/s^2).")
     max_width_excess: float = _doc(
         0.03, "Refuse to lift when the closed width exceeds the fitted width by this (m)."
     )
 
+
+#: Ranking penalty of an approach whose arm corridor crosses the basket (below every other).
+_BASKET_PENALTY = 10.0
 
 #: Reference approach directions (deg) of the turn into the lateral orientation, in order.
 _REF_TURNS_DEG = (180.0, 0.0)
@@ -806,14 +840,38 @@ class RankedGrasp(DrivesArm):
         ws = self.rig.workspace
         table = geo.Rect(ws.x_range[0], ws.x_range[1], ws.y_range[0], ws.y_range[1])
 
+        bx, by = ws.basket_xy
+        hx = ws.basket_size[0] / 2 + self.params.basket_margin
+        hy = ws.basket_size[1] / 2 + self.params.basket_margin
+        basket = geo.Rect(bx - hx, bx + hx, by - hy, by + hy)
+
         def known(c: sf.GraspCandidate) -> float:
             d = np.asarray(c.approach, dtype=float)
             pre = np.asarray(c.target, dtype=float) - d * self.params.approach_distance
-            pts = [pre - d * t for t in (0.1, 0.2, 0.3, 0.4)]
-            ok = [not table.contains(q) or mem.free.contains(q) for q in pts]
+            pts = [pre - d * t for t in (0.0, 0.1, 0.2, 0.3, 0.4)]
+            if any(basket.contains(q) for q in pts):
+                return -_BASKET_PENALTY  # the wrist would meet the basket's wall: try last
+            ok = [not table.contains(q) or mem.free.contains(q) for q in pts[1:]]
             return sum(ok) / len(ok)
 
         return sorted(cands, key=lambda c: -(c.score + self.params.free_weight * known(c)))
+
+    def _unwind(self, here: Pose) -> Leg | None:
+        """A full turn of wrist 3 back towards its home angle, when the probes wound it up.
+
+        The probes turn the tool about the vertical; after a few rounds wrist 3
+        can sit more than half a turn from its home angle, and the straight line
+        to the tool-down orientation would then need it past its +-360 degree
+        limit (the planner refuses it as a singularity crossing). Turning it a
+        whole turn leaves the tool's pose unchanged, high above the objects.
+        """
+        q = np.asarray(self.rig.arm.joint_positions(), dtype=float)
+        home6 = float(self.rig.workspace.home_q[5])
+        k = round((home6 - q[5]) / (2 * math.pi))
+        if k == 0:
+            return None
+        q[5] += 2 * math.pi * k
+        return Leg(here, self.params.unwind_speed, self.params.home_accel, label="unwind", joints=q)
 
     def _to_tool_down(self, here: Pose, pre: np.ndarray, top: float) -> Leg:
         """The move to the tool-down orientation above the pre-grasp, where the turn starts.
@@ -885,8 +943,10 @@ class RankedGrasp(DrivesArm):
         a = math.radians(_REF_TURNS_DEG[self.ref_try])
         q_ref = tuple(float(v) for v in geo.lateral_grasp_quat((math.cos(a), math.sin(a))))
         rise = here.with_position((here.xyz[0], here.xyz[1], top))
+        unwind = self._unwind(rise)
         self.legs_over = [
             Leg(rise, p.transit_speed, p.accel, label="rise"),
+            *([unwind] if unwind is not None else []),
             self._to_tool_down(rise, pre, top),
             Leg(
                 Pose((float(pre[0]), float(pre[1]), top), q_ref),
@@ -980,7 +1040,7 @@ class RankedGrasp(DrivesArm):
                 if leg is not None and leg.label in ("over", "reference turn"):
                     self._next_attempt(same=True)  # the other reference turn, then the next
                     continue
-                if leg is not None and leg.label in ("rise", "home", "down to pre-grasp"):
+                if leg is not None and leg.label in ("rise", "unwind", "home", "down to pre-grasp"):
                     self.skipped += 1
                     self._next_attempt()
                     continue

@@ -53,7 +53,7 @@ workspace:
   table_z: 0.0                  # table surface in the base frame (m)
   scan_x: [-0.40, 0.40]         # the area the trees search (m)
   scan_y: [0.25, 0.95]
-  basket: {xy: [0.69, 0.30], drop_z: 0.45}
+  basket: {xy: [0.69, 0.30], drop_z: 0.45, size: [0.30, 0.32]}
   home_q: [-1.5708, -1.9, 1.9, -1.571, -1.571, 0.0]   # rad: raised over the table, tool down
 
 safety:

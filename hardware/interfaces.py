@@ -268,6 +268,8 @@ class Workspace:
     y_range: tuple[float, float] = (0.25, 0.95)
     basket_xy: tuple[float, float] = (0.65, 0.35)
     basket_drop_z: float = 0.45
+    basket_size: tuple[float, float] = (0.30, 0.32)
+    "Outer x/y size of the basket, centred on ``basket_xy``: an obstacle for low arm moves."
     home_q: tuple[float, ...] = field(default_factory=lambda: (0.0, -1.57, 1.57, -1.57, -1.57, 0.0))
 
 

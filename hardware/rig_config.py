@@ -648,12 +648,18 @@ def _workspace(
     scan_x = r.interval(m, "scan_x", "workspace", d.x_range)
     scan_y = r.interval(m, "scan_y", "workspace", d.y_range)
     home_q = r.vector(m, "home_q", "workspace", 6, tuple(d.home_q))
-    basket_xy, drop_z = d.basket_xy, d.basket_drop_z
+    basket_xy, drop_z, basket_size = d.basket_xy, d.basket_drop_z, d.basket_size
     if "basket" in m:
-        bm = r.mapping(m["basket"], "workspace.basket", ("xy", "drop_z"), ("xy", "drop_z"))
+        bm = r.mapping(m["basket"], "workspace.basket", ("xy", "drop_z", "size"), ("xy", "drop_z"))
         if bm is not None:
             xy = r.vector(bm, "xy", "workspace.basket", 2, None)
             dz = r.number(bm, "drop_z", "workspace.basket", None)
+            if "size" in bm:
+                size = r.vector(bm, "size", "workspace.basket", 2, None)
+                if size is not None and min(size) <= 0:
+                    r.error(bm["size"], "workspace.basket.size must be two positive lengths (m)")
+                elif size is not None:
+                    basket_size = (size[0], size[1])
             if xy is not None:
                 basket_xy = (xy[0], xy[1])
             if dz is not None:
@@ -690,6 +696,7 @@ def _workspace(
         x_range=scan_x,
         y_range=scan_y,
         basket_xy=basket_xy,
+        basket_size=basket_size,
         basket_drop_z=drop_z,
         home_q=home_q,
     ), limits

@@ -70,6 +70,33 @@ def test_block_rotated_45_degrees_is_cleared_and_its_yaw_found() -> None:
     assert abs(fit["width"] - 0.085) < 0.02, fit
 
 
+def test_block_near_the_basket_is_grasped_after_one_localization() -> None:
+    # Two failure modes fixed together: the probes wind wrist 3 up (the line to the
+    # tool-down orientation then needs it past its limit; the wrist is unwound first),
+    # and approaches from the basket's side are blocked by its wall (they are tried last).
+    scene = dataclasses.replace(
+        sim.Scene.default(), objects=[sim.ObjectSpec("block", (0.1, 0.7), 45.0)]
+    )
+    res, info = _run(scene)
+    assert info["objects_in_bin"] == 1, _describe(res)
+    assert len(_fits(res)) == 1, _describe(res)
+    home_refused = [e for e in res.events if "home: the line" in e.message]
+    assert not home_refused, _describe(res)
+    held = [e for e in res.events if "held back by contact" in e.message]
+    assert not held, _describe(res)
+
+
+def test_object_at_the_far_edge_is_searched_from_a_reachable_start() -> None:
+    # The footprint reaches past the table's far edge: the search start is pulled in
+    # until the arm reaches it, instead of every search line being refused.
+    scene = dataclasses.replace(
+        sim.Scene.default(), objects=[sim.ObjectSpec("block", (-0.25, 0.8), -45.0)]
+    )
+    res, info = _run(scene)
+    assert info["objects_in_bin"] == 1, _describe(res)
+    assert not [e for e in res.events if "is unreachable" in e.message], _describe(res)
+
+
 def test_empty_table_is_swept_without_contact_and_carves_free_space() -> None:
     scene = dataclasses.replace(sim.Scene.default(), objects=[])
     rig = sim.SimRig(scene)

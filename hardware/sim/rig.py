@@ -98,6 +98,7 @@ SIM_WORKSPACE = Workspace(
     y_range=(0.25, 0.95),
     basket_xy=BASKET.center,
     basket_drop_z=0.45,
+    basket_size=(BASKET.inner[0] + 2 * BASKET.wall, BASKET.inner[1] + 2 * BASKET.wall),
     home_q=HOME_Q,
 )
 
