@@ -985,6 +985,33 @@ class RankedGrasp(DrivesArm):
             expected_width=self.cand.across,
         )
 
+    def _turned_square(self) -> None:
+        """The jaws closed across a diagonal: a near-square's faces lie 45 degrees off.
+
+        The width then measures the diagonal, not a side, so the outline keeps
+        its size; a near-square outline (sides within 30 %) is turned by 45
+        degrees and the candidates not tried yet are ranked for it, so the next
+        attempt closes on two faces. A long outline is left as it was.
+        """
+        s = self.shape
+        if s.kind != "rect" or s.length > 1.3 * s.width:
+            return
+        turned = sf.Shape("rect", s.center, s.yaw + math.pi / 4, s.length, s.width)
+        tried = {c.label for c in self.cands[: self.index + 1]}
+        g = self.rig.gripper
+        rest = sf.grasp_candidates(
+            turned, max_opening=float(g.max_width), min_clearance=self.params.min_clearance
+        )
+        self.shape = turned
+        self.cands = self.cands[: self.index + 1] + self._rank_by_free_space(
+            [c for c in rest if c.label not in tried]
+        )
+        self.emit(
+            "info",
+            f"jaws across a diagonal: outline turned to yaw {math.degrees(turned.yaw):.0f} deg",
+            shape=turned.to_json(),
+        )
+
     def _measured(self, width: float) -> None:
         """The jaws closed on the object at ``width``: a measurement of its size across them.
 
@@ -1088,7 +1115,9 @@ class RankedGrasp(DrivesArm):
                     width=float(st.width),
                     expected_width=expected,
                 )
-                if holds_object(g, p.min_width):
+                if why == "jaws across a diagonal":
+                    self._turned_square()
+                elif holds_object(g, p.min_width):
                     self._measured(float(st.width))
                 self.phase = "failed"
             if self.phase == "lift":
