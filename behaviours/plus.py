@@ -214,6 +214,11 @@ class ProbeShapeParams:
     transit_above: float = _doc(
         0.15, "Move between probes this far above the pad's lowest point at contact (m)."
     )
+    transit_floor: float = _doc(
+        0.32,
+        "Move between probes at least this high (m): the pad's lowest point says little about "
+        "a neighbour's height, and the tallest object (the windex) stands 27 cm.",
+    )
     line_spacing: float | None = _doc(
         None, "Spacing of the search lines (m); default probe width + min_object (no gap)."
     )
@@ -254,6 +259,9 @@ class ProbeShapeParams:
     )
     grasp_height: float = _doc(0.065, "Grasp height above the table (m).")
     max_rms: float = _doc(0.02, "A fit with a larger RMS residual (m) is reported as doubtful.")
+    min_width: float = _doc(
+        0.03, "A fitted outline narrower than this (m) is refused: the localization fails."
+    )
     max_length: float = _doc(
         0.2, "An outline longer than this (m) is taken for two objects: contacts are trimmed."
     )
@@ -325,7 +333,9 @@ class ProbeShapeFT(DrivesArm):
             self.mem.home_quat = tuple(float(v) for v in self.rig.arm.tcp_pose().quat)
         self.probe_z = float(ws.table_z + p.probe_height)
         min_z = float(self.read("min_z", fp.min_z))
-        self.transit_z = max(min_z + p.transit_above, self.probe_z + 0.1)
+        self.transit_z = max(
+            min_z + p.transit_above, self.probe_z + 0.1, ws.table_z + p.transit_floor
+        )
         rect = geo.Rect.from_corners(fp.corners).clip(
             (ws.x_range[0] - 0.05, ws.x_range[1] + 0.05), (ws.y_range[0], ws.y_range[1] + 0.1)
         )
@@ -684,6 +694,14 @@ class ProbeShapeFT(DrivesArm):
         info = fit.to_json()
         doubtful = fit.rms > p.max_rms or not (0.02 <= shape.width <= 0.3)
         info["doubtful"] = bool(doubtful)
+        if not p.min_width <= shape.width <= p.max_length:
+            # No object of the set is that thin (or that wide): the probes met something
+            # the model cannot explain (an object pushed while probed). Grasping such an
+            # outline only closes on air; fail, so the tree books it and looks again.
+            return self.fail(
+                f"fitted outline {shape.length * 100:.1f} x {shape.width * 100:.1f} cm "
+                f"(rms {fit.rms * 1000:.1f} mm) is no object: localization refused"
+            )
         if fit.rival is not None:
             info["alt"] = fit.rival.to_json()
         ws = self.rig.workspace

@@ -65,6 +65,10 @@ params:
     type: int
     default: 2
     doc: a place where this many attempts failed is skipped by later descents
+  carry_z:
+    type: float
+    default: 0.40
+    doc: carry height of the TCP (m); the object hangs ~9 cm below it, above a 27 cm neighbour
   max_attempts:
     type: int
     default: 6
@@ -143,6 +147,7 @@ root:
                                                   outputs: {plus_memory: /plus_memory}
                                                 - behaviour: DropInBin
                                                   name: DropInBin
+                                                  params: {carry_z: "${carry_z}"}
                                                 - behaviour: RecordOutcome
                                                   name: BookBinned
                                                   params: {outcome: binned}
