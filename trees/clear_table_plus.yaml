@@ -69,6 +69,18 @@ params:
     type: float
     default: 0.40
     doc: carry height of the TCP (m); the object hangs ~9 cm below it, above a 27 cm neighbour
+  carry_joint_speed:
+    type: float
+    default: 0.6
+    doc: base speed of the upright swing to the basket (rad/s); gentle, so an edge grasp holds
+  carry_joint_accel:
+    type: float
+    default: 0.6
+    doc: base acceleration of that swing (rad/s^2)
+  carry_accel:
+    type: float
+    default: 0.5
+    doc: Cartesian acceleration of the carry's lines (m/s^2)
   max_attempts:
     type: int
     default: 6
@@ -147,7 +159,11 @@ root:
                                                   outputs: {plus_memory: /plus_memory}
                                                 - behaviour: DropInBin
                                                   name: DropInBin
-                                                  params: {carry_z: "${carry_z}"}
+                                                  params:
+                                                    carry_z: "${carry_z}"
+                                                    joint_speed: "${carry_joint_speed}"
+                                                    joint_accel: "${carry_joint_accel}"
+                                                    accel: "${carry_accel}"
                                                 - behaviour: RecordOutcome
                                                   name: BookBinned
                                                   params: {outcome: binned}
