@@ -141,6 +141,99 @@ def load_results(directory: str | Path) -> tuple[dict[str, list[dict]], dict[str
     return by_campaign, meta
 
 
+def load_result_sets(directory: str | Path) -> list[dict[str, Any]]:
+    """Every results file under DIR (DIR's own and its subfolders'), one entry per campaign in it.
+
+    Unlike :func:`load_results` nothing is chosen: each entry has ``campaign``,
+    ``tree`` (the trees of its rows), ``faults`` (the manifest's injected
+    faults), ``path`` and ``rows``, so runs of several trees (or fault
+    settings) of one campaign can be set side by side.
+    """
+    d = Path(directory)
+    files = [f for f in [d / RESULTS, *sorted(d.glob(f"*/{RESULTS}"))] if f.exists()]
+    out: list[dict[str, Any]] = []
+    for f in files:
+        manifest: dict[str, Any] = {}
+        if (f.parent / MANIFEST).exists():
+            try:
+                manifest = json.loads((f.parent / MANIFEST).read_text(encoding="utf-8"))
+            except (OSError, json.JSONDecodeError):
+                manifest = {}
+        per: dict[str, list[dict]] = defaultdict(list)
+        for row in read_results(f):
+            per[str(row.get("campaign", "?"))].append(row)
+        for camp, rows in sorted(per.items()):
+            trees = sorted({str(r.get("tree", "?")) for r in rows})
+            out.append(
+                {
+                    "campaign": camp,
+                    "tree": ", ".join(trees),
+                    "faults": dict(manifest.get("faults") or {}),
+                    "path": str(f),
+                    "rows": rows,
+                }
+            )
+    return out
+
+
+def _cell_label(r: dict) -> str:
+    """The configuration a run belongs to, as the report's cells name it."""
+    f = r.get("factors", {})
+    if "object" in f:
+        rot = f.get("rotation")
+        return (
+            f"{f['object']} {float(rot):+.0f}°"
+            if rot not in (None, 0, 0.0)
+            else f"{f['object']} 0°"
+        )
+    return str(r.get("label", r.get("config", "?")))
+
+
+def _worst_cell(rows: Sequence[dict]) -> str:
+    """The configuration with the lowest success (ties: the first in run order), with its rate."""
+    cells: dict[str, list[dict]] = defaultdict(list)
+    for r in sorted(rows, key=lambda r: r.get("index", 0)):
+        cells[_cell_label(r)].append(r)
+    if not cells:
+        return "–"
+    label, worst = min(cells.items(), key=lambda kv: _rate(kv[1]) if kv[1] else 1.0)
+    k, n = _objects(worst)
+    return f"{label}: {_pct(_rate(worst), 0)} ({k}/{n})"
+
+
+def comparison_rows(sets: Sequence[dict[str, Any]]) -> list[list[str]]:
+    """One row per results set of the campaigns run with more than one tree or fault setting."""
+    by_camp: dict[str, list[dict[str, Any]]] = defaultdict(list)
+    for e in sets:
+        by_camp[e["campaign"]].append(e)
+    out = []
+    for camp in sorted(by_camp):
+        group = by_camp[camp]
+        if len({(e["tree"], json.dumps(e["faults"], sort_keys=True)) for e in group}) < 2:
+            continue
+        for e in sorted(group, key=lambda e: (bool(e["faults"]), e["tree"])):
+            rows = e["rows"]
+            k, n = _objects(rows)
+            lo, hi = wilson(k, n)
+            faults = ", ".join(f"{key}={v}" for key, v in sorted(e["faults"].items())) or "–"
+            reps = {r.get("rep") for r in rows}
+            out.append(
+                [
+                    camp,
+                    f"`{e['tree']}`",
+                    faults,
+                    str(len(rows)),
+                    str(len(reps)),
+                    f"{k}/{n}",
+                    f"**{_pct(k / n if n else None)}**",
+                    f"{_pct(lo, 0)} – {_pct(hi, 0)}",
+                    _num(_mean_sd(_times(rows))[0], " s"),
+                    _worst_cell(rows),
+                ]
+            )
+    return out
+
+
 def wilson(k: float, n: int, z: float = 1.96) -> tuple[float, float]:
     """Wilson score interval of a proportion k/n (as fractions); (nan, nan) for n = 0."""
     if n <= 0:
@@ -518,6 +611,32 @@ def write_report(directory: str | Path) -> Path:
         parts.append(
             "Also found and not merged (another results file of the same campaign):\n\n"
             + "\n".join(f"- {camp}: `{path}` ({n} runs)" for camp, path, n in meta["ignored"])
+            + "\n"
+        )
+
+    comp = comparison_rows(load_result_sets(d))
+    if comp:
+        parts.append("## Trees compared\n")
+        parts.append(
+            "Every results file of a campaign that was run with more than one tree or fault "
+            "setting, side by side (the sections below use one file per campaign).\n"
+        )
+        parts.append(
+            _table(
+                [
+                    "campaign",
+                    "tree",
+                    "faults",
+                    "runs",
+                    "reps",
+                    "objects binned",
+                    "success",
+                    "95 % CI",
+                    "rig s / run",
+                    "worst cell",
+                ],
+                comp,
+            )
             + "\n"
         )
 

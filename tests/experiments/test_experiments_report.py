@@ -131,3 +131,34 @@ def test_one_campaign_in_two_folders_is_not_merged(tmp_path):
     text = write_report(tmp_path).read_text()
     assert "| shapes | 4 |" in text  # the folder named after the campaign wins
     assert "not merged" in text and "my_try" in text and "(10 runs)" in text
+
+
+def test_two_trees_and_a_fault_setting_of_one_campaign_are_compared(tmp_path):
+    rows = _rows("shapes")
+    plus = [dict(r, tree="clear_table_plus", objects_in_bin=1, success=1.0) for r in rows]
+    faulty = [dict(r, tree="clear_table_plus", objects_in_bin=0, success=0.0) for r in rows]
+    for sub, data, manifest in (
+        ("shapes_paper", rows, {"campaign": "shapes", "seed": 0}),
+        ("shapes_plus", plus, {"campaign": "shapes", "seed": 0}),
+        ("faults_plus", faulty, {"campaign": "shapes", "seed": 0, "faults": {"ft_noise": 0.8}}),
+    ):
+        (tmp_path / sub).mkdir()
+        (tmp_path / sub / "results.jsonl").write_text(
+            "".join(json.dumps(r) + "\n" for r in data)
+        )
+        (tmp_path / sub / "campaign.json").write_text(json.dumps(manifest))
+    text = write_report(tmp_path).read_text()
+    assert "## Trees compared" in text
+    section = text.split("## Trees compared")[1].split("\n## ")[0]
+    lines = [x for x in section.splitlines() if x.startswith("| shapes |")]
+    assert len(lines) == 3, section
+    k = sum(r["objects_in_bin"] for r in rows)
+    n = len(rows)
+    assert f"| `clear_table` | – | {n} |" in lines[0] and f"{k}/{n}" in lines[0]
+    assert f"| `clear_table_plus` | – | {n} |" in lines[1] and f"{n}/{n}" in lines[1]
+    assert "**100.0 %**" in lines[1]
+    assert "ft_noise=0.8" in lines[2] and f"0/{n}" in lines[2] and "0 % (0/" in lines[2]
+
+
+def test_one_tree_alone_gets_no_comparison(report_dir):
+    assert "## Trees compared" not in (report_dir / "report.md").read_text()
