@@ -31,7 +31,7 @@ shared by these behaviours; it is created fresh for each run.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -769,6 +769,8 @@ class RankedGraspParams:
 
 #: Ranking penalty of an approach whose arm corridor crosses the basket (below every other).
 _BASKET_PENALTY = 10.0
+#: Ranking penalty of the rival circle's grasps when the fit is a rectangle.
+_RIVAL_PENALTY = 5.0
 
 #: Reference approach directions (deg) of the turn into the lateral orientation, in order.
 _REF_TURNS_DEG = (180.0, 0.0)
@@ -825,12 +827,17 @@ class RankedGrasp(DrivesArm):
         for s in (shape, alt):
             if s is None:
                 continue
-            self.cands += sf.grasp_candidates(
+            cands = sf.grasp_candidates(
                 s,
                 max_opening=float(g.max_width),
                 min_clearance=self.params.min_clearance,
                 circle_dirs_deg=(45.0, 20.0, 70.0, -10.0, 100.0),
             )
+            if s is alt and shape.kind == "rect":
+                # The rival circle's grasps close across a rectangle's diagonal at best
+                # (measured: the commonest loss in transit); only after the rectangle's.
+                cands = [replace(c, score=c.score - _RIVAL_PENALTY) for c in cands]
+            self.cands += cands
         self.cands = self._rank_by_free_space(self.cands)
         if not self.cands:
             self.error = (

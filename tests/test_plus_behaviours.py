@@ -86,6 +86,19 @@ def test_block_near_the_basket_is_grasped_after_one_localization() -> None:
     assert not held, _describe(res)
 
 
+def test_a_rectangles_own_grasps_come_before_the_rival_circles() -> None:
+    # A bottle fitted as a 10.6 x 4.9 cm rectangle: the rival circle's grasps closed
+    # across its diagonal (9 cm) and lost it in transit; the rectangle's faces hold it.
+    scene = dataclasses.replace(
+        sim.Scene.default(), objects=[sim.ObjectSpec("bleach", (0.0, 0.6), -45.0)], seed=1800104422
+    )
+    res, info = _run(scene)
+    assert info["objects_in_bin"] == 1, _describe(res)
+    assert _fits(res)[0]["kind"] == "rect", _describe(res)
+    grasped = [e for e in res.events if e.kind == "grasp_result" and e.data.get("success")]
+    assert grasped and grasped[0].data["width"] < 0.07, _describe(res)
+
+
 def test_object_at_the_far_edge_is_searched_from_a_reachable_start() -> None:
     # The footprint reaches past the table's far edge: the search start is pulled in
     # until the arm reaches it, instead of every search line being refused.
