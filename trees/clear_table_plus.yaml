@@ -71,15 +71,15 @@ params:
     doc: carry height of the TCP (m); the object hangs ~9 cm below it, above a 27 cm neighbour
   carry_joint_speed:
     type: float
-    default: 0.6
-    doc: base speed of the upright swing to the basket (rad/s); gentle, so an edge grasp holds
+    default: 1.0
+    doc: base speed of the upright swing to the basket (rad/s)
   carry_joint_accel:
     type: float
-    default: 0.6
+    default: 1.5
     doc: base acceleration of that swing (rad/s^2)
   carry_accel:
     type: float
-    default: 0.5
+    default: 1.0
     doc: Cartesian acceleration of the carry's lines (m/s^2)
   max_attempts:
     type: int
