@@ -143,9 +143,7 @@ def test_two_trees_and_a_fault_setting_of_one_campaign_are_compared(tmp_path):
         ("faults_plus", faulty, {"campaign": "shapes", "seed": 0, "faults": {"ft_noise": 0.8}}),
     ):
         (tmp_path / sub).mkdir()
-        (tmp_path / sub / "results.jsonl").write_text(
-            "".join(json.dumps(r) + "\n" for r in data)
-        )
+        (tmp_path / sub / "results.jsonl").write_text("".join(json.dumps(r) + "\n" for r in data))
         (tmp_path / sub / "campaign.json").write_text(json.dumps(manifest))
     text = write_report(tmp_path).read_text()
     assert "## Trees compared" in text
