@@ -18,7 +18,9 @@ import argparse
 import importlib
 import importlib.util
 import json
+import signal
 import sys
+import threading
 from collections.abc import Sequence
 from typing import Any, TextIO
 
@@ -460,8 +462,24 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _take_sigint() -> None:
+    """Make SIGINT interrupt the run even when the process was started with it ignored.
+
+    A non-interactive shell starts background jobs (``bt-blind run ... &``, a
+    supervisor script) with SIGINT ignored, and Python then keeps ignoring it:
+    ``kill -INT`` would not stop the robot. The run stops it safely on SIGINT
+    (exit 130), so the CLI always takes the signal.
+    """
+    if (
+        threading.current_thread() is threading.main_thread()
+        and signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+    ):
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the exit code (the console script exits with it)."""
+    _take_sigint()
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
