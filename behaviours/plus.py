@@ -1010,6 +1010,20 @@ class RankedGrasp(DrivesArm):
             expected_width=self.cand.across,
         )
 
+    def _replan(self, shape: sf.Shape, *, rank: bool) -> None:
+        """Take ``shape`` as the outline; the candidates not tried yet become its (``rank``: by corridor)."""
+        tried = {c.label for c in self.cands[: self.index + 1]}
+        rest = sf.grasp_candidates(
+            shape,
+            max_opening=float(self.rig.gripper.max_width),
+            min_clearance=self.params.min_clearance,
+        )
+        rest = [c for c in rest if c.label not in tried]
+        self.shape = shape
+        self.cands = self.cands[: self.index + 1] + (
+            self._rank_by_free_space(rest) if rank else rest
+        )
+
     def _turned_square(self) -> None:
         """The jaws closed across a diagonal: a near-square's faces lie 45 degrees off.
 
@@ -1022,15 +1036,7 @@ class RankedGrasp(DrivesArm):
         if s.kind != "rect" or s.length > 1.3 * s.width:
             return
         turned = sf.Shape("rect", s.center, s.yaw + math.pi / 4, s.length, s.width)
-        tried = {c.label for c in self.cands[: self.index + 1]}
-        g = self.rig.gripper
-        rest = sf.grasp_candidates(
-            turned, max_opening=float(g.max_width), min_clearance=self.params.min_clearance
-        )
-        self.shape = turned
-        self.cands = self.cands[: self.index + 1] + self._rank_by_free_space(
-            [c for c in rest if c.label not in tried]
-        )
+        self._replan(turned, rank=True)
         self.emit(
             "info",
             f"jaws across a diagonal: outline turned to yaw {math.degrees(turned.yaw):.0f} deg",
@@ -1056,13 +1062,7 @@ class RankedGrasp(DrivesArm):
         else:
             yaw = s.yaw
         fixed = sf.Shape("rect", s.center, yaw, length, width_)
-        tried = {c.label for c in self.cands[: self.index + 1]}
-        g = self.rig.gripper
-        rest = sf.grasp_candidates(
-            fixed, max_opening=float(g.max_width), min_clearance=self.params.min_clearance
-        )
-        self.shape = fixed
-        self.cands = self.cands[: self.index + 1] + [c for c in rest if c.label not in tried]
+        self._replan(fixed, rank=False)
         self.emit(
             "info",
             f"jaw width {width * 100:.1f} cm measured: outline now {length * 100:.1f} x "

@@ -165,75 +165,21 @@ def test_parse_sets_and_plugin_list():
     assert {"run", "validate", "show", "behaviours", "schema"} <= set(choices)
 
 
-def test_sigint_is_taken_even_when_started_ignored(tree_file):
-    # A background job of a non-interactive shell starts with SIGINT ignored.
+def _interrupted_run(tree_file, preexec_fn=None) -> tuple[subprocess.Popen, str, str]:
+    """Start ``bt-blind run`` of a tree that runs forever, send SIGINT once it started."""
     p = tree_file(
         "root:\n  sequence:\n    memory: true\n    children:\n"
         "      - {behaviour: Log, params: {message: started}}\n      - {behaviour: Running}\n"
     )
+    args = ["run", str(p), "--rig", "null", "--max-time", "1e6", "--json", "--viz", "plain"]
     proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "bt_blind",
-            "run",
-            str(p),
-            "--rig",
-            "null",
-            "--max-time",
-            "1e6",
-            "--json",
-            "--viz",
-            "plain",
-        ],
+        [sys.executable, "-m", "bt_blind", *args],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
         cwd=ROOT,
         env={**os.environ, "PYTHONUNBUFFERED": "1"},
-        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN),
-    )
-    try:
-        assert proc.stdout is not None
-        deadline = time.monotonic() + 60
-        seen = ""
-        while "started" not in seen and time.monotonic() < deadline:
-            seen += proc.stdout.readline()
-        proc.send_signal(signal.SIGINT)
-        out, _err = proc.communicate(timeout=30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 130
-    assert json.loads(out.strip().splitlines()[-1])["status"] == "INTERRUPTED"
-
-
-def test_ctrl_c_in_a_real_process_stops_safely_and_exits_130(tree_file):
-    p = tree_file(
-        "root:\n  sequence:\n    memory: true\n    children:\n"
-        "      - {behaviour: Log, params: {message: started}}\n      - {behaviour: Running}\n"
-    )
-    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "bt_blind",
-            "run",
-            str(p),
-            "--rig",
-            "null",
-            "--max-time",
-            "1e6",
-            "--json",
-            "--viz",
-            "plain",
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        cwd=ROOT,
-        env=env,
+        preexec_fn=preexec_fn,
     )
     try:
         assert proc.stdout is not None
@@ -248,6 +194,20 @@ def test_ctrl_c_in_a_real_process_stops_safely_and_exits_130(tree_file):
     finally:
         if proc.poll() is None:
             proc.kill()
+    return proc, out, err
+
+
+def test_sigint_is_taken_even_when_started_ignored(tree_file):
+    # A background job of a non-interactive shell starts with SIGINT ignored.
+    proc, out, _err = _interrupted_run(
+        tree_file, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN)
+    )
+    assert proc.returncode == 130
+    assert json.loads(out.strip().splitlines()[-1])["status"] == "INTERRUPTED"
+
+
+def test_ctrl_c_in_a_real_process_stops_safely_and_exits_130(tree_file):
+    proc, out, err = _interrupted_run(tree_file)
     assert proc.returncode == 130, err
     j = json.loads(out.strip().splitlines()[-1])
     assert j["status"] == "INTERRUPTED" and j["reason"] == "interrupted (Ctrl-C)"
