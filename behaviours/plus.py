@@ -459,8 +459,8 @@ class ProbeShapeFT(DrivesArm):
         the object's far side (the footprint is inflated beyond the object).
         """
         arm = self.rig.arm
-        q = tuple(float(v) for v in geo.probe_down_quat(geo.unit(e - s)))
         d = geo.unit(e - s)
+        q = tuple(float(v) for v in geo.probe_down_quat(d))
         top = max(self.transit_z, float(arm.tcp_pose().xyz[2]))  # as _probe_legs moves
         for pull in np.arange(0.0, 0.1201, 0.02):
             t = s + d * pull

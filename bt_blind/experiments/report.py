@@ -98,15 +98,11 @@ def load_results(directory: str | Path) -> tuple[dict[str, list[dict]], dict[str
     d = Path(directory)
     if not d.is_dir():
         raise UsageError(f"report: '{d}' is not a directory")
-    files = [f for f in [d / RESULTS, *sorted(d.glob(f"*/{RESULTS}"))] if f.exists()]
-    meta: dict[str, Any] = {"files": [], "manifests": {}, "errors": {}, "ignored": []}
-    candidates: dict[str, list[tuple[Path, list[dict]]]] = defaultdict(list)
-    for f in files:
-        per: dict[str, list[dict]] = defaultdict(list)
-        for row in read_results(f):
-            per[str(row.get("campaign", "?"))].append(row)
-        for camp, rows in per.items():
-            candidates[camp].append((f, rows))
+    sets = load_result_sets(d)
+    meta: dict[str, Any] = {"files": [], "manifests": {}, "errors": {}, "ignored": [], "sets": sets}
+    candidates: dict[str, list[dict[str, Any]]] = defaultdict(list)
+    for e in sets:
+        candidates[e["campaign"]].append(e)
 
     def rank(camp: str, f: Path) -> tuple[int, float]:
         named = f.parent.name == camp
@@ -115,17 +111,13 @@ def load_results(directory: str | Path) -> tuple[dict[str, list[dict]], dict[str
 
     by_campaign: dict[str, list[dict]] = {}
     for camp, found in candidates.items():
-        found.sort(key=lambda fr: rank(camp, fr[0]))
-        f, rows = found[0]
+        found.sort(key=lambda e: rank(camp, Path(e["path"])))
+        f, rows = Path(found[0]["path"]), found[0]["rows"]
         by_campaign[camp] = rows
         meta["files"].append(str(f))
-        meta["ignored"] += [(camp, str(g), len(r)) for g, r in found[1:]]
-        manifest = f.parent / MANIFEST
-        if manifest.exists():
-            try:
-                meta["manifests"][camp] = json.loads(manifest.read_text(encoding="utf-8"))
-            except (OSError, json.JSONDecodeError):
-                pass
+        meta["ignored"] += [(camp, e["path"], len(e["rows"])) for e in found[1:]]
+        if found[0]["manifest"] is not None:
+            meta["manifests"][camp] = found[0]["manifest"]
         err = f.parent / ERRORS
         if err.exists():
             done_ids = {r["run_id"] for r in rows}
@@ -146,19 +138,19 @@ def load_result_sets(directory: str | Path) -> list[dict[str, Any]]:
 
     Unlike :func:`load_results` nothing is chosen: each entry has ``campaign``,
     ``tree`` (the trees of its rows), ``faults`` (the manifest's injected
-    faults), ``path`` and ``rows``, so runs of several trees (or fault
+    faults), ``manifest`` (None when unreadable), ``path`` and ``rows``, so runs of several trees (or fault
     settings) of one campaign can be set side by side.
     """
     d = Path(directory)
     files = [f for f in [d / RESULTS, *sorted(d.glob(f"*/{RESULTS}"))] if f.exists()]
     out: list[dict[str, Any]] = []
     for f in files:
-        manifest: dict[str, Any] = {}
+        manifest: dict[str, Any] | None = None
         if (f.parent / MANIFEST).exists():
             try:
                 manifest = json.loads((f.parent / MANIFEST).read_text(encoding="utf-8"))
             except (OSError, json.JSONDecodeError):
-                manifest = {}
+                manifest = None
         per: dict[str, list[dict]] = defaultdict(list)
         for row in read_results(f):
             per[str(row.get("campaign", "?"))].append(row)
@@ -168,7 +160,8 @@ def load_result_sets(directory: str | Path) -> list[dict[str, Any]]:
                 {
                     "campaign": camp,
                     "tree": ", ".join(trees),
-                    "faults": dict(manifest.get("faults") or {}),
+                    "faults": dict((manifest or {}).get("faults") or {}),
+                    "manifest": manifest,
                     "path": str(f),
                     "rows": rows,
                 }
@@ -614,7 +607,7 @@ def write_report(directory: str | Path) -> Path:
             + "\n"
         )
 
-    comp = comparison_rows(load_result_sets(d))
+    comp = comparison_rows(meta["sets"])
     if comp:
         parts.append("## Trees compared\n")
         parts.append(
