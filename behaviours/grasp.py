@@ -14,6 +14,7 @@ from typing import Any, Literal
 import numpy as np
 
 from behaviours import geometry as geo
+from behaviours.basket import Placed, drop_spot
 from behaviours.motion import (
     TRANSIT_ACCEL,
     TRANSIT_SPEED,
@@ -331,15 +332,21 @@ class DropInBinParams:
         "upright carry: the lowering stops where the held object meets something (a force "
         "this large on the wrist F/T, zeroed over the basket; N) -- an object binned before.",
     )
-    spread: float = _doc(
-        0.07,
-        "upright carry: successive objects go this far (m) to one side of the basket's "
-        "centre, then the other, then the two other sides, so they do not land on each other.",
+    object_radius: float = _doc(
+        0.055,
+        "upright carry: least footprint radius (m) of a held object in the basket; the closed "
+        "jaw width's half plus 5 mm when that is larger.",
+    )
+    wall_margin: float = _doc(
+        0.02,
+        "upright carry: keep a dropped object this far (m) inside the basket's outer size "
+        "(its walls' thickness and a margin).",
     )
     stack_tolerance: float = _doc(
         0.05,
         "upright carry: a lowering that stops this much above place_z (m) met an object "
-        "binned before; the next spot is tried (all four at most) before letting go there.",
+        "binned before; that place is marked taken and the next spot is tried (three at "
+        "most) before letting go there.",
     )
     backoff: float = _doc(
         0.12,
@@ -361,15 +368,15 @@ class DropInBin(DrivesArm):
     NEEDS = ("arm", "gripper")
 
     def setup(self, **kwargs: Any) -> None:
-        """A new run: the basket is empty, the first object goes to the first spot."""
+        """A new run: the basket is empty."""
         super().setup(**kwargs)
-        self._drops = 0
+        self._placed: list[Placed] = []
 
     def initialise(self) -> None:
         """Plan: rise, carry to the basket (guarded by the grasp), open, settle."""
         p = self.params
-        if not hasattr(self, "_drops"):
-            self._drops = 0
+        if not hasattr(self, "_placed"):
+            self._placed = []
         ws = self.rig.workspace
         g = self.rig.gripper
         here = self.rig.arm.tcp_pose()
@@ -378,16 +385,23 @@ class DropInBin(DrivesArm):
         self.lost = False
 
         self.misses = 0
-
         self.empty = 0
+        self.over_basket = False
+        width = float(g.state().width)
+        self.radius = max(p.object_radius, width / 2.0 + 0.005)
 
         def lost() -> bool:
             # Jaws closing past min_width: the object slipped out (3 ticks in a
             # row); the contact-based detection alone flickers in motion, so it
-            # must fail lost_ticks ticks in a row.
+            # must fail lost_ticks ticks in a row. Over the basket it is not
+            # consulted: a held object pressed onto one binned before loses
+            # finger contact for a while, and one that slips there is binned.
             st = g.state()
             self.empty = self.empty + 1 if st.width <= p.min_width else 0
-            self.misses = 0 if st.grasp_detected else self.misses + 1
+            if self.over_basket:
+                self.misses = 0
+            else:
+                self.misses = 0 if st.grasp_detected else self.misses + 1
             self.lost = self.empty >= 3 or self.misses >= p.lost_ticks
             return self.lost
 
@@ -475,20 +489,34 @@ class DropInBin(DrivesArm):
         self.quat = quat
         self.approach_xy = approach
         self.spot_tries = 0
+        self.taken: list[Placed] = []
         return [
             Leg(here, p.joint_speed, p.joint_accel, guard=self.guard, label="swing", joints=q1),
             *self._spot_legs(),
         ]
 
     def _spot_legs(self) -> list[Leg]:
-        """Over the next drop spot in the basket (high), zero the F/T, lower until placed."""
+        """Over the next drop spot in the basket (high), zero the F/T, lower until placed.
+
+        The spot (:func:`behaviours.basket.drop_spot`) keeps the object, the
+        opened fingers and the gripper body clear of the objects binned before
+        and of places a lowering found taken, filling the basket from its far
+        side.
+        """
         p = self.params
-        bx, by = self.rig.workspace.basket_xy
-        k = self._drops + self.spot_tries
-        s_ = p.spread
-        offset = ((-s_, 0.0), (s_, 0.0), (0.0, -s_), (0.0, s_))[k % 4] if s_ > 0 else (0, 0)
-        spot = np.array([bx + offset[0], by + offset[1]])
-        drop = spot + self.approach_xy * p.hold_depth
+        ws = self.rig.workspace
+        self.spot, gap = drop_spot(
+            ws.basket_xy,
+            ws.basket_size,
+            self.approach_xy,
+            self.radius,
+            [*self._placed, *self.taken],
+            hold_depth=p.hold_depth,
+            wall_margin=p.wall_margin,
+        )
+        if gap < 0.0:
+            self.emit("info", f"basket crowded: the drop spot overlaps by {-gap * 100:.1f} cm")
+        drop = self.spot + self.approach_xy * p.hold_depth
         over = Pose((float(drop[0]), float(drop[1]), self.drop_z), self.quat)
         here = self.rig.arm.tcp_pose()
         legs = []
@@ -513,6 +541,10 @@ class DropInBin(DrivesArm):
             def lower_guard() -> bool:
                 return self.guard() or ft.wrench().force_magnitude > p.place_force
 
+        def over_spot() -> None:
+            self.over_basket = True
+
+        legs.append(action_leg(over_spot, "over the spot"))
         legs.append(
             Leg(
                 over.with_position((float(drop[0]), float(drop[1]), place)),
@@ -560,8 +592,9 @@ class DropInBin(DrivesArm):
             and float(self.rig.arm.tcp_pose().xyz[2]) > self.place + self.params.stack_tolerance
             and self.spot_tries < 3
         ):
-            # Resting on an object binned before: try the next spot in the basket.
+            # Resting on an object binned before: mark the place taken, try another spot.
             self.spot_tries += 1
+            self.taken.append(Placed((float(self.spot[0]), float(self.spot[1])), self.radius))
             self.runner = LegRunner(self.rig.arm, self.rig.clock, self._spot_legs())
             return Status.RUNNING
         if self.stage == "upright" and (
@@ -582,6 +615,11 @@ class DropInBin(DrivesArm):
             self.stage = "release"
             self.runner = LegRunner(self.rig.arm, self.rig.clock, self._release_legs())
             return Status.RUNNING
+        if r == "guarded" and self.stage == "upright" and self.over_basket:
+            # Slipped out over the basket: it fell in. Open and check as after a drop.
+            self.stage = "release"
+            self.runner = LegRunner(self.rig.arm, self.rig.clock, self._release_legs())
+            return Status.RUNNING
         if r == "guarded":
             return self.fail("object lost in transit")
         if r == "done" and self.stage == "rise":
@@ -598,7 +636,8 @@ class DropInBin(DrivesArm):
             return self.fail(f"carry to the basket: {self.runner.error}")
         if self.rig.gripper.state().grasp_detected:
             return self.fail("the object did not leave the gripper")
-        self._drops += 1
+        if self.stage == "release" and hasattr(self, "spot"):
+            self._placed.append(Placed((float(self.spot[0]), float(self.spot[1])), self.radius))
         self.emit("object_binned", "object released over the basket")
         self.feedback_message = "object in the basket"
         return Status.SUCCESS

@@ -8,6 +8,7 @@ import pytest
 from pipeline_fakes import Cyl, FakeRig, bb, bb_set, run_behaviour
 from py_trees.common import Status
 
+from behaviours.basket import drop_spot
 from behaviours.grasp import DropInBin, DropInBinParams, TryGraspLattice, TryGraspLatticeParams
 from behaviours.motion import orientation_quat
 from hardware.interfaces import Pose, rotation_matrix
@@ -95,11 +96,15 @@ def test_drop_in_bin_and_object_lost_in_transit() -> None:
     assert st == Status.SUCCESS and not can.held
     assert events.of_kind("object_binned")
     # Upright carry: the tool is still horizontal (the object stood in the jaws), the
-    # object was let go at the basket's first drop spot (spread to the -x side) and the
-    # fingers were pulled back off it.
+    # object was let go at the basket's first drop spot (drop_spot for an empty basket:
+    # its far side along the approach) and the fingers were pulled back off it.
     R = rotation_matrix(rig.arm.pose.q)
     assert abs(R[2, 2]) < 1e-6
-    spot = np.asarray(rig.workspace.basket_xy) + [-DropInBinParams().spread, 0.0]
+    ws = rig.workspace
+    dp = DropInBinParams()
+    spot, _ = drop_spot(
+        ws.basket_xy, ws.basket_size, R[:2, 2], dp.object_radius, wall_margin=dp.wall_margin
+    )
     assert [can.x, can.y] == pytest.approx(spot, abs=0.01)
     ahead = float((np.array([can.x, can.y]) - rig.arm.pose.xyz[:2]) @ R[:2, 2])
     assert ahead > 0.05  # the fingertips are behind the object now

@@ -1,0 +1,66 @@
+"""Basket placement geometry (behaviours.basket): no pybullet, no trees."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from behaviours.basket import GripperFootprint, Placed, _box_distance, drop_spot
+
+CENTER = (0.69, 0.30)
+OUTER = (0.30, 0.32)
+APPROACH = (0.917, 0.399)  # the sim rig's radial direction to the basket
+
+
+def _frame(approach):
+    e_a = np.asarray(approach, float) / np.linalg.norm(approach)
+    return e_a, np.array([-e_a[1], e_a[0]])
+
+
+def test_empty_basket_takes_the_far_side_inside_the_walls() -> None:
+    spot, gap = drop_spot(CENTER, OUTER, APPROACH, 0.055, wall_margin=0.02)
+    e_a, _ = _frame(APPROACH)
+    assert gap == np.inf
+    assert float((spot - CENTER) @ e_a) > 0.08
+    # The object disc stays inside the inner walls.
+    assert abs(spot[0] - CENTER[0]) + 0.055 <= OUTER[0] / 2 - 0.02 + 1e-9
+    assert abs(spot[1] - CENTER[1]) + 0.055 <= OUTER[1] / 2 - 0.02 + 1e-9
+
+
+@pytest.mark.parametrize("approach", [APPROACH, (0.6, 0.8), (1.0, 0.0), (0.0, -1.0)])
+def test_later_drops_keep_the_object_fingers_and_body_off_earlier_ones(approach) -> None:
+    grip = GripperFootprint()
+    e_a, e_c = _frame(approach)
+    placed: list[Placed] = []
+    for _ in range(2):
+        spot, gap = drop_spot(CENTER, OUTER, approach, 0.055, placed, wall_margin=0.02)
+        assert gap >= 0.01
+        tcp = spot + e_a * 0.035
+        for o in placed:
+            assert np.linalg.norm(spot - o.xy) >= 0.055 + o.radius + 0.01 - 1e-9
+            local = np.array([(np.asarray(o.xy) - tcp) @ e_a, (np.asarray(o.xy) - tcp) @ e_c])
+            for box in grip.boxes():
+                assert _box_distance(local, box) >= o.radius + 0.01 - 1e-9
+        placed.append(Placed((float(spot[0]), float(spot[1])), 0.055))
+
+
+def test_three_objects_fit_the_sim_basket_along_the_sim_approach() -> None:
+    placed: list[Placed] = []
+    for _ in range(3):
+        spot, gap = drop_spot(CENTER, OUTER, APPROACH, 0.055, placed, wall_margin=0.02)
+        assert gap >= 0.01
+        placed.append(Placed((float(spot[0]), float(spot[1])), 0.055))
+
+
+def test_a_full_basket_still_gets_the_least_bad_spot() -> None:
+    placed = [Placed(CENTER, 0.2)]
+    spot, gap = drop_spot(CENTER, OUTER, APPROACH, 0.055, placed, wall_margin=0.02)
+    assert gap < 0.0
+    assert np.all(np.isfinite(spot))
+
+
+def test_box_distance() -> None:
+    box = (-1.0, 1.0, -0.5, 0.5)
+    assert _box_distance(np.array([0.0, 0.0]), box) == 0.0
+    assert _box_distance(np.array([2.0, 0.0]), box) == pytest.approx(1.0)
+    assert _box_distance(np.array([4.0, 4.5]), box) == pytest.approx(5.0)
