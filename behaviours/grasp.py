@@ -413,7 +413,9 @@ class DropInBin(DrivesArm):
             guard=lost,
             label="rise",
         )
-        if p.carry == "upright":
+        # A grasp from above (the tool already points down) has nothing to keep upright.
+        from_above = float(rotation_matrix(here.q)[2, 2]) < -0.7
+        if p.carry == "upright" and not from_above:
             self.stage = "rise"
             self.runner = LegRunner(self.rig.arm, self.rig.clock, [rise])
         else:

@@ -42,7 +42,7 @@ from behaviours.grasp import holds_object
 from behaviours.motion import TRANSIT_ACCEL, DrivesArm, Leg, LegRunner, _doc, action_leg
 from behaviours.sweep import DescendUntilSkinContact
 from bt_blind.behaviour import BlindBehaviour, Port, Status
-from hardware.interfaces import Footprint, Pose
+from hardware.interfaces import Footprint, Pose, rotation_matrix
 
 __all__ = [
     "PlusMemory",
@@ -765,6 +765,15 @@ class RankedGraspParams:
     max_width_excess: float = _doc(
         0.03, "Refuse to lift when the closed width exceeds the fitted width by this (m)."
     )
+    lying_length: float = _doc(
+        0.13,
+        "A fitted rectangle at least this long (m) is an object lying on its side, too low "
+        "for a lateral grasp: grasped from above, jaws across its width, first (0: off).",
+    )
+    top_z: float = _doc(0.025, "TCP (fingertip) height of a grasp from above (m).")
+    top_force: float = _doc(
+        15.0, "A grasp from above stops its descent at this force on the wrist F/T (N)."
+    )
 
 
 #: Ranking penalty of an approach whose arm corridor crosses the basket (below every other).
@@ -838,7 +847,7 @@ class RankedGrasp(DrivesArm):
                 # (measured: the commonest loss in transit); only after the rectangle's.
                 cands = [replace(c, score=c.score - _RIVAL_PENALTY) for c in cands]
             self.cands += cands
-        self.cands = self._rank_by_free_space(self.cands)
+        self.cands = self._top_candidates(shape) + self._rank_by_free_space(self.cands)
         if not self.cands:
             self.error = (
                 f"no lateral grasp fits the fitted {shape.kind} "
@@ -848,6 +857,104 @@ class RankedGrasp(DrivesArm):
         self.index = -1
         self.ref_try = 0
         self._next_attempt()
+
+    def _top_candidates(self, shape: sf.Shape) -> list[sf.GraspCandidate]:
+        """Grasps from above for an outline too long to stand: jaws across its width.
+
+        A rectangle at least ``lying_length`` long is no standing object of a
+        tabletop (none is that long and narrow): it lies on its side, lower than
+        the lateral grasp height. The tool points down over the centre, the
+        jaws across the width (then turned 15 degrees either way, then 3 cm to
+        either side along the length); the ``approach`` of such a candidate is
+        the jaw axis.
+        """
+        p = self.params
+        g = self.rig.gripper
+        if (
+            p.lying_length <= 0
+            or shape.kind != "rect"
+            or shape.length < p.lying_length
+            or shape.width > float(g.max_width) - 2 * p.min_clearance
+        ):
+            return []
+        axis = np.asarray(shape.axis, dtype=float)
+        out = []
+        for off, turn in ((0.0, 0.0), (0.0, 15.0), (0.0, -15.0), (0.03, 0.0), (-0.03, 0.0)):
+            a = math.radians(turn)
+            ax = np.array(
+                [
+                    axis[0] * math.cos(a) - axis[1] * math.sin(a),
+                    axis[0] * math.sin(a) + axis[1] * math.cos(a),
+                ]
+            )
+            jaw = np.array([-ax[1], ax[0]])
+            target = np.asarray(shape.c, dtype=float) + axis * off
+            label = (
+                "top" + (f" along{off:+.2f}" if off else "") + (f" yaw{turn:+.0f}" if turn else "")
+            )
+            out.append(
+                sf.GraspCandidate(
+                    approach=(float(jaw[0]), float(jaw[1])),
+                    target=(float(target[0]), float(target[1])),
+                    across=float(shape.width),
+                    clearance=(float(g.max_width) - float(shape.width)) / 2.0,
+                    score=0.0,
+                    label=label,
+                    center=(float(shape.c[0]), float(shape.c[1])),
+                )
+            )
+        return out
+
+    def _top_legs(self, c: sf.GraspCandidate) -> tuple[list[Leg], list[Leg], Pose] | None:
+        """Over the target tool-down, jaws across; open, descend (F/T-guarded), close."""
+        p = self.params
+        arm = self.rig.arm
+        g = self.rig.gripper
+        here = arm.tcp_pose()
+        jaw = np.array([*c.approach, 0.0])
+        if float(rotation_matrix(here.q)[:, 1] @ jaw) < 0.0:
+            jaw = -jaw  # the same grasp with the wrist turned the shorter way
+        q = tuple(float(v) for v in geo.tool_quat((0.0, 0.0, -1.0), jaw))
+        z = float(self.rig.workspace.table_z) + p.top_z
+        top = max(float(here.xyz[2]), p.clearance)
+        target = np.asarray(c.target, dtype=float)
+        over = self._pose(target, top, q)
+        near = self._pose(target, z + 0.1, q)
+        grasp = self._pose(target, z, q)
+        if not all(arm.reachable(x) for x in (over, near, grasp)):
+            return None
+        rise = here.with_position((here.xyz[0], here.xyz[1], top))
+        unwind = self._unwind(rise)
+        legs_over = [
+            Leg(rise, p.transit_speed, p.accel, label="rise"),
+            *([unwind] if unwind is not None else []),
+            self._to_tool_down(rise, target, top),
+            Leg(over, p.transit_speed, p.accel, label="over"),
+        ]
+        ft = getattr(self.rig, "ft", None)
+        guard = None
+        zero: list[Leg] = []
+        if ft is not None:
+            zero = [action_leg(None, "settle", dwell=0.1), action_leg(ft.zero, "zero F/T")]
+
+            def guard() -> bool:
+                return ft.wrench().force_magnitude > p.top_force
+
+        legs_down = [
+            Leg(near, p.transit_speed, p.accel, label="down to pre-grasp"),
+            action_leg(
+                lambda: g.move(g.max_width, p.force),
+                "open",
+                until=lambda: not g.state().busy,
+                dwell=0.05,
+            ),
+            *zero,
+            Leg(grasp, p.approach_speed, p.accel, guard=guard, label="approach"),
+            action_leg(
+                lambda: g.move(0.0, p.force), "close", until=lambda: not g.state().busy, dwell=0.05
+            ),
+        ]
+        return legs_over, legs_down, grasp
 
     def _pose(self, xy: np.ndarray, z: float, q: tuple[float, ...]) -> Pose:
         return Pose((float(xy[0]), float(xy[1]), float(z)), q)
@@ -939,6 +1046,17 @@ class RankedGrasp(DrivesArm):
                 self.runner = None
                 return
             c = self.cands[self.index]
+            if c.label.startswith("top"):
+                planned = self._top_legs(c)
+                if planned is None:
+                    self.skipped += 1
+                    continue
+                self.legs_over, self.legs_down, self.target_pose = planned
+                self.cand = c
+                self.phase = "over"
+                self.runner = LegRunner(arm, self.rig.clock, self.legs_over)
+                self._emit_attempt()
+                return
             d = np.asarray(c.approach, dtype=float)
             target = np.asarray(c.target, dtype=float)
             q = tuple(float(v) for v in geo.lateral_grasp_quat(d))
@@ -1000,12 +1118,15 @@ class RankedGrasp(DrivesArm):
         self.target_pose = grasp
         self.phase = "over"
         self.runner = LegRunner(arm, self.rig.clock, legs)
+        self._emit_attempt()
+
+    def _emit_attempt(self) -> None:
         self.emit(
             "grasp_attempt",
             f"grasp attempt {self.attempts + 1}: {self.cand.label}, "
             f"{self.cand.across * 100:.1f} cm across",
             index=self.attempts,
-            pose=[*grasp.position],
+            pose=[*self.target_pose.position],
             candidate=self.cand.label,
             expected_width=self.cand.across,
         )
@@ -1098,7 +1219,8 @@ class RankedGrasp(DrivesArm):
                     continue
                 self.phase = "failed"
             if self.phase == "over":
-                if not wrist_up(self.rig.arm.joint_positions()):
+                top = self.cand.label.startswith("top")
+                if not top and not wrist_up(self.rig.arm.joint_positions()):
                     self.emit("info", f"grasp candidate {self.cand.label}: wrist below the tool")
                     self._next_attempt(same=True)
                     continue
@@ -1110,6 +1232,10 @@ class RankedGrasp(DrivesArm):
                 st = g.state()
                 expected = self.cand.across
                 fits = p.width_ratio * expected <= st.width <= expected + p.max_width_excess
+                if self.cand.label.startswith("top"):
+                    # From above the jaws may close across a lying bottle's rounded body at a
+                    # slant: anything held short of the full opening is lifted and checked.
+                    fits = p.width_ratio * expected <= st.width <= float(g.max_width) - 0.01
                 # Closed at the shape's other side instead (the fit swapped its sides):
                 # still a grasp across two faces, not across a diagonal.
                 fits = fits or abs(st.width - self.shape.length) <= p.other_side_tol
@@ -1140,7 +1266,9 @@ class RankedGrasp(DrivesArm):
                     width=float(st.width),
                     expected_width=expected,
                 )
-                if why == "jaws across a diagonal":
+                if self.cand.label.startswith("top"):
+                    pass  # the outline's length is not in question
+                elif why == "jaws across a diagonal":
                     self._turned_square()
                 elif holds_object(g, p.min_width):
                     self._measured(float(st.width))
@@ -1181,6 +1309,9 @@ class RankedGrasp(DrivesArm):
                 here = self.rig.arm.tcp_pose()
                 d = np.asarray(self.cand.approach, dtype=float)
                 back = here.xyz[:2] - d * p.approach_distance
+                lift = 0.0
+                if self.cand.label.startswith("top"):
+                    back, lift = here.xyz[:2], 0.1  # straight up, off the object
                 self.phase = "backout"
                 self.runner = LegRunner(
                     self.rig.arm,
@@ -1193,7 +1324,7 @@ class RankedGrasp(DrivesArm):
                             dwell=0.05,
                         ),
                         Leg(
-                            here.with_position((back[0], back[1], here.xyz[2])),
+                            here.with_position((back[0], back[1], here.xyz[2] + lift)),
                             p.transit_speed,
                             p.accel,
                             label="back out",
