@@ -338,9 +338,10 @@ class DropInBinParams:
         "jaw width's half plus 5 mm when that is larger.",
     )
     wall_margin: float = _doc(
-        0.02,
-        "upright carry: keep a dropped object this far (m) inside the basket's outer size "
-        "(its walls' thickness and a margin).",
+        0.035,
+        "upright carry: keep a dropped object's disc this far (m) inside the basket's outer "
+        "size: the wall's thickness and 2.5 cm for where the object really sits in the jaws "
+        "(a windex 1.3 cm deeper than hold_depth stood on the wall's top and tipped out).",
     )
     stack_tolerance: float = _doc(
         0.05,

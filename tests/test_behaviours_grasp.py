@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import py_trees
 import pytest
-from pipeline_fakes import Cyl, FakeRig, bb, bb_set, run_behaviour
+from pipeline_fakes import Cyl, EventLog, FakeRig, bb, bb_set, run_behaviour
 from py_trees.common import Status
 
 from behaviours.basket import drop_spot
@@ -131,3 +131,31 @@ def test_drop_in_bin_and_object_lost_in_transit() -> None:
 def test_grasp_needs_its_inputs() -> None:
     st, events = run_behaviour(TryGraspLattice(), _probe_rig([]))
     assert st == Status.FAILURE and "needs a centre" in events.of_kind("failure")[0].message
+
+
+def test_a_second_drop_keeps_clear_of_the_first_object_in_the_basket() -> None:
+    # One DropInBin for the whole run, two objects: the second goes where neither it,
+    # nor the opened fingers, nor the gripper body come near the first.
+    first, second = Cyl(0.0, 0.6), Cyl(0.0, 0.6)
+    rig = _probe_rig([first])
+    events_tree: py_trees.trees.BehaviourTree | None = None
+    drop = DropInBin()
+    for can in (first, second):
+        if can is second:
+            rig.objects.append(second)
+        _inputs()
+        assert run_behaviour(TryGraspLattice(), rig)[0] == Status.SUCCESS
+        if events_tree is None:
+            events_tree = py_trees.trees.BehaviourTree(root=drop)
+            events_tree.setup(rig=rig, events=EventLog())
+        status = Status.RUNNING
+        while rig.clock.now() < 400.0:
+            rig.advance(0.02)
+            events_tree.tick()
+            status = drop.status
+            if status != Status.RUNNING:
+                break
+        assert status == Status.SUCCESS and not can.held
+    gap = float(np.hypot(first.x - second.x, first.y - second.y))
+    assert gap >= first.r + second.r + 0.01
+    assert len(drop._placed) == 2

@@ -150,3 +150,18 @@ def test_tree_loads_and_registers_its_behaviours() -> None:
     types = {n.type_name for n in tree.nodes}
     assert {"DescendRecorded", "ProbeShapeFT", "RankedGrasp", "RecordOutcome"} <= types
     assert "/plus_memory" in tree.keys
+
+
+def test_a_bottle_knocked_over_is_grasped_from_above() -> None:
+    # The search line grazes the mustard's corner at (-0.2, 0.55) and tips it over; lying,
+    # it is 5 cm high and 19 cm long, below any lateral grasp. Its long outline says it lies:
+    # the tool comes down over it, jaws across its width, and it is carried tool-down.
+    scene = dataclasses.replace(
+        sim.Scene.default(), objects=[sim.ObjectSpec("mustard", (-0.2, 0.55), 0.0)], seed=3
+    )
+    res, info = _run(scene)
+    assert info["objects_in_bin"] == 1, _describe(res)
+    fit = _fits(res)[0]
+    assert fit["length"] > plus.RankedGraspParams().lying_length, fit
+    grasped = [e for e in res.events if e.kind == "grasp_result" and e.data.get("success")]
+    assert grasped and "(top" in grasped[0].message, _describe(res)
