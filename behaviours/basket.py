@@ -100,6 +100,7 @@ def drop_spot(
     wall_margin: float = 0.01,
     gap: float = 0.01,
     step: float = 0.01,
+    fill: Sequence[float] | None = None,
 ) -> tuple[np.ndarray, float]:
     """The next object's centre in the basket, and its least gap to what is there.
 
@@ -109,8 +110,13 @@ def drop_spot(
     The TCP sits ``hold_depth`` ahead of the object's centre along the
     approach. Candidates on a ``step`` grid keep the object disc
     ``wall_margin`` inside the walls; of those whose object, fingers and body
-    keep ``gap`` from every placed disc, the one farthest along the approach
-    wins (then the one nearest the approach line through the centre). When
+    keep ``gap`` from every placed disc, the one farthest along ``fill``
+    wins (then the one nearest the ``fill`` line through the centre).
+    ``fill`` defaults to the approach; a carry that swings about the robot's
+    base passes the radial direction to the basket, the same for every
+    object, so the basket fills from the side away from the robot whatever
+    each grasp's approach (per-grasp approaches left the far side of one
+    approach in the way of the next). When
     none does, the candidate with the largest gap is returned (negative: it
     overlaps), so a full basket still gets a drop.
     """
@@ -119,6 +125,8 @@ def drop_spot(
     hy = float(inner[1]) / 2.0 - radius - wall_margin
     e_a = unit(approach)
     e_c = np.array([-e_a[1], e_a[0]])
+    e_f = unit(fill) if fill is not None else e_a
+    e_fc = np.array([-e_f[1], e_f[0]])
     if hx < 0.0 or hy < 0.0:
         return c.copy(), -np.inf
     xs = np.arange(-hx, hx + 1e-9, step)
@@ -133,7 +141,7 @@ def drop_spot(
                 best_any = (g, spot)
             if g >= gap:
                 rel = spot - c
-                key = (-round(float(rel @ e_a), 6), abs(float(rel @ e_c)))
+                key = (-round(float(rel @ e_f), 6), abs(float(rel @ e_fc)))
                 if best_ok is None or key < best_ok[:2]:
                     best_ok = (*key, spot, g)
     if best_ok is not None:

@@ -516,6 +516,7 @@ class DropInBin(DrivesArm):
             [*self._placed, *self.taken],
             hold_depth=p.hold_depth,
             wall_margin=p.wall_margin,
+            fill=ws.basket_xy,  # radial from the robot's base, at the origin
         )
         if gap < 0.0:
             self.emit("info", f"basket crowded: the drop spot overlaps by {-gap * 100:.1f} cm")

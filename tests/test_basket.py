@@ -64,3 +64,11 @@ def test_box_distance() -> None:
     assert _box_distance(np.array([0.0, 0.0]), box) == 0.0
     assert _box_distance(np.array([2.0, 0.0]), box) == pytest.approx(1.0)
     assert _box_distance(np.array([4.0, 4.5]), box) == pytest.approx(5.0)
+
+
+def test_fill_direction_orders_the_spots_whatever_the_approach() -> None:
+    # Two grasps with different approaches both fill from the side away from the robot.
+    radial = np.asarray(CENTER) / np.linalg.norm(CENTER)
+    for approach in [(0.6, 0.8), (-0.3, 0.95), APPROACH]:
+        spot, _ = drop_spot(CENTER, OUTER, approach, 0.055, wall_margin=0.035, fill=CENTER)
+        assert float((spot - CENTER) @ radial) > 0.05

@@ -97,13 +97,18 @@ def test_drop_in_bin_and_object_lost_in_transit() -> None:
     assert events.of_kind("object_binned")
     # Upright carry: the tool is still horizontal (the object stood in the jaws), the
     # object was let go at the basket's first drop spot (drop_spot for an empty basket:
-    # its far side along the approach) and the fingers were pulled back off it.
+    # its side away from the robot) and the fingers were pulled back off it.
     R = rotation_matrix(rig.arm.pose.q)
     assert abs(R[2, 2]) < 1e-6
     ws = rig.workspace
     dp = DropInBinParams()
     spot, _ = drop_spot(
-        ws.basket_xy, ws.basket_size, R[:2, 2], dp.object_radius, wall_margin=dp.wall_margin
+        ws.basket_xy,
+        ws.basket_size,
+        R[:2, 2],
+        dp.object_radius,
+        wall_margin=dp.wall_margin,
+        fill=ws.basket_xy,
     )
     assert [can.x, can.y] == pytest.approx(spot, abs=0.01)
     ahead = float((np.array([can.x, can.y]) - rig.arm.pose.xyz[:2]) @ R[:2, 2])
