@@ -85,6 +85,10 @@ params:
     type: int
     default: 6
     doc: ranked grasp attempts per object
+  return_lift:
+    type: float
+    default: 0.30
+    doc: after handling a contact, rise this much (m) before the joint move back to the sweep posture
 root:
   sequence:
     name: clear_table_plus
@@ -174,6 +178,7 @@ root:
                                             outputs: {plus_memory: /plus_memory}
                                     - behaviour: Retreat
                                       name: ReturnUp
+                                      params: {lift: "${return_lift}"}
                       - behaviour: Retreat
                         name: StepUp
                         params: {speed: "${return_speed}", accel: "${return_accel}", lift: 0.0}
