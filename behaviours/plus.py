@@ -909,7 +909,6 @@ class RankedGrasp(DrivesArm):
         """Over the target tool-down, jaws across; open, descend (F/T-guarded), close."""
         p = self.params
         arm = self.rig.arm
-        g = self.rig.gripper
         here = arm.tcp_pose()
         jaw = np.array([*c.approach, 0.0])
         if float(rotation_matrix(here.q)[:, 1] @ jaw) < 0.0:
@@ -942,19 +941,23 @@ class RankedGrasp(DrivesArm):
 
         legs_down = [
             Leg(near, p.transit_speed, p.accel, label="down to pre-grasp"),
-            action_leg(
-                lambda: g.move(g.max_width, p.force),
-                "open",
-                until=lambda: not g.state().busy,
-                dwell=0.05,
-            ),
+            self._jaws_leg("open"),
             *zero,
             Leg(grasp, p.approach_speed, p.accel, guard=guard, label="approach"),
-            action_leg(
-                lambda: g.move(0.0, p.force), "close", until=lambda: not g.state().busy, dwell=0.05
-            ),
+            self._jaws_leg("close"),
         ]
         return legs_over, legs_down, grasp
+
+    def _jaws_leg(self, to: str) -> Leg:
+        """Open the jaws fully or close them (``to``: "open" or "close"), until they stop."""
+        g = self.rig.gripper
+        width = float(g.max_width) if to == "open" else 0.0
+        return action_leg(
+            lambda: g.move(width, self.params.force),
+            to,
+            until=lambda: not g.state().busy,
+            dwell=0.05,
+        )
 
     def _pose(self, xy: np.ndarray, z: float, q: tuple[float, ...]) -> Pose:
         return Pose((float(xy[0]), float(xy[1]), float(z)), q)
@@ -1034,7 +1037,6 @@ class RankedGrasp(DrivesArm):
         """Plan the next candidate (or, with ``same``, the current one through the other turn)."""
         p = self.params
         arm = self.rig.arm
-        g = self.rig.gripper
         if same and self.ref_try + 1 < len(_REF_TURNS_DEG):
             self.ref_try += 1
         else:
@@ -1103,16 +1105,9 @@ class RankedGrasp(DrivesArm):
         legs = self.legs_over
         self.legs_down = [
             Leg(pre_low, p.transit_speed, p.accel, label="down to pre-grasp"),
-            action_leg(
-                lambda: g.move(g.max_width, p.force),
-                "open",
-                until=lambda: not g.state().busy,
-                dwell=0.05,
-            ),
+            self._jaws_leg("open"),
             Leg(grasp, p.approach_speed, p.accel, label="approach"),
-            action_leg(
-                lambda: g.move(0.0, p.force), "close", until=lambda: not g.state().busy, dwell=0.05
-            ),
+            self._jaws_leg("close"),
         ]
         self.cand = self.cands[self.index]
         self.target_pose = grasp
@@ -1317,12 +1312,7 @@ class RankedGrasp(DrivesArm):
                     self.rig.arm,
                     self.rig.clock,
                     [
-                        action_leg(
-                            lambda: g.move(g.max_width, p.force),
-                            "open",
-                            until=lambda: not g.state().busy,
-                            dwell=0.05,
-                        ),
+                        self._jaws_leg("open"),
                         Leg(
                             here.with_position((back[0], back[1], here.xyz[2] + lift)),
                             p.transit_speed,
