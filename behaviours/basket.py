@@ -80,9 +80,9 @@ def _clearances(
     """Least gap (m) between the object disc or the gripper and any placed disc; inf if none."""
     gap = np.inf
     for o in placed:
-        rel = as_xy(o.xy) - spot
-        gap = min(gap, float(np.linalg.norm(rel)) - radius - o.radius)
-        local = np.array([(as_xy(o.xy) - tcp) @ e_a, (as_xy(o.xy) - tcp) @ e_c])
+        xy = as_xy(o.xy)
+        gap = min(gap, float(np.linalg.norm(xy - spot)) - radius - o.radius)
+        local = np.array([(xy - tcp) @ e_a, (xy - tcp) @ e_c])
         for box in gripper.boxes():
             gap = min(gap, _box_distance(local, box) - o.radius)
     return gap
