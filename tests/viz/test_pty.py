@@ -35,21 +35,31 @@ class Term:
         self.out = io.StringIO()
         self.child.logfile_read = self.out
         self.mark = 0
+        self.anchor = 0
 
     def press(self, keys: str) -> None:
         """Send keys; what is drawn from now on is the new screen."""
         self.mark = len(self.out.getvalue())
+        self.anchor = 0
         self.child.send(keys)
 
-    def wait(self, pattern: str, timeout: float = 20.0) -> str:
+    def wait(self, pattern: str, timeout: float = 20.0, after: bool = False) -> str:
         """Wait until ``pattern`` shows in the screen text drawn since the last key press
-        (escape codes removed); returns that text. The match is in ``self.match``."""
+        (escape codes removed); returns that text. The match is in ``self.match``.
+
+        A frame reaches the pty in pieces, so the text since a key press can end with the
+        tail of the frame drawn before it. With ``after`` the search starts at the previous
+        match and the text returned starts there too: waiting for a frame's header, then
+        ``after`` for a line below it, sees only that frame.
+        """
+        start = self.anchor if after else 0
         deadline = time.monotonic() + timeout
         while True:
             text = ANSI.sub("", self.out.getvalue()[self.mark :])
-            self.match = re.search(pattern, text)
+            self.match = re.search(pattern, text[start:])
             if self.match:
-                return text
+                self.anchor = start + self.match.start()
+                return text[start:]
             if time.monotonic() > deadline:
                 raise AssertionError(f"{pattern!r} not drawn; the screen had: {text[-2000:]!r}")
             try:
@@ -57,7 +67,7 @@ class Term:
             except pexpect.TIMEOUT:
                 pass
             except pexpect.EOF:
-                if not re.search(pattern, ANSI.sub("", self.out.getvalue()[self.mark :])):
+                if not re.search(pattern, ANSI.sub("", self.out.getvalue()[self.mark :])[start:]):
                     raise AssertionError(
                         f"{pattern!r} not drawn before the program ended: {text[-2000:]!r}"
                     ) from None
@@ -73,11 +83,11 @@ def test_live_view_steps_folds_and_continues():
         assert "PAUSED" in drawn and "before the first tick" in drawn and "tick 0" in drawn
         term.press("\r")  # one tick
         term.wait("tick 1 ")
-        term.wait("PAUSED")
-        assert "step" in term.wait("Enter: tick")
+        term.wait("PAUSED", after=True)
+        assert "step" in term.wait("Enter: tick", after=True)
         term.press("\r")
-        term.wait("tick 2 ")
-        drawn = term.wait("events")
+        term.wait("tick 2 ")  # the header of the frame after the key press
+        drawn = term.wait("events", after=True)
         assert "▶ First ◀" in drawn and "/first" in drawn
         term.press("\x1b[B\x1b[B\x1b[B")  # cursor on the root, then First, then both
         term.press("o")  # fold it
@@ -124,7 +134,7 @@ def test_cli_run_breakpoint_then_q_stops_the_run(tmp_path):
         assert "tick 0 " in drawn
         term.press("\x1b[C")
         term.wait("tick 1 ")
-        drawn = term.wait("info +Greet: hello")  # the event feed at tick 1
+        drawn = term.wait("info +Greet: hello", after=True)  # the event feed at tick 1
         assert "✔ Greet" in drawn
         term.press("q")
         term.child.expect(pexpect.EOF)
