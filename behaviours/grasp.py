@@ -8,13 +8,13 @@ detected, and the object is moved to the bin.
 """
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Literal
 
 import numpy as np
 
 from behaviours import geometry as geo
-from behaviours.basket import Placed, drop_spot
+from behaviours.basket import GripperFootprint, Placed, drop_spot
 from behaviours.motion import (
     TRANSIT_ACCEL,
     TRANSIT_SPEED,
@@ -349,6 +349,12 @@ class DropInBinParams:
         "binned before; that place is marked taken and the next spot is tried (three at "
         "most) before letting go there.",
     )
+    release_gap: float | None = _doc(
+        None,
+        "upright carry: open only this much (m) wider than the held object at the release, "
+        "not fully, so the opened fingers need less room among the objects binned before; "
+        "None opens fully.",
+    )
     backoff: float = _doc(
         0.12,
         "upright carry: after opening, pull the fingers back along the approach this far (m) "
@@ -390,6 +396,13 @@ class DropInBin(DrivesArm):
         self.over_basket = False
         width = float(g.state().width)
         self.radius = max(p.object_radius, width / 2.0 + 0.005)
+        full = GripperFootprint()
+        self.open_width = float(g.max_width)
+        self.footprint = full
+        if p.release_gap is not None:
+            self.open_width = min(self.open_width, width + p.release_gap)
+            finger = full.finger_half - float(g.max_width) / 2.0  # a finger's thickness
+            self.footprint = replace(full, finger_half=self.open_width / 2.0 + finger)
 
         def lost() -> bool:
             # Jaws closing past min_width: the object slipped out (3 ticks in a
@@ -423,10 +436,11 @@ class DropInBin(DrivesArm):
             self.stage = "tool_down"
             self.runner = LegRunner(self.rig.arm, self.rig.clock, [rise, *self._tool_down_legs()])
 
-    def _release(self) -> Leg:
+    def _release(self, width: float | None = None) -> Leg:
         g = self.rig.gripper
+        w = g.max_width if width is None else width
         return action_leg(
-            lambda: g.move(g.max_width, self.params.force),
+            lambda: g.move(w, self.params.force),
             "release",
             until=_not_busy(g),
             dwell=self.params.settle,
@@ -515,6 +529,7 @@ class DropInBin(DrivesArm):
             self.radius,
             [*self._placed, *self.taken],
             hold_depth=p.hold_depth,
+            gripper=self.footprint,
             wall_margin=p.wall_margin,
             fill=ws.basket_xy,  # radial from the robot's base, at the origin
         )
@@ -567,7 +582,7 @@ class DropInBin(DrivesArm):
         back = here.xyz[:2] - self.approach_xy * p.backoff
         z = float(here.xyz[2])
         return [
-            self._release(),
+            self._release(self.open_width),
             Leg(
                 here.with_position((float(back[0]), float(back[1]), z)),
                 p.speed,

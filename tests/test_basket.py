@@ -72,3 +72,19 @@ def test_fill_direction_orders_the_spots_whatever_the_approach() -> None:
     for approach in [(0.6, 0.8), (-0.3, 0.95), APPROACH]:
         spot, _ = drop_spot(CENTER, OUTER, approach, 0.055, wall_margin=0.035, fill=CENTER)
         assert float((spot - CENTER) @ radial) > 0.05
+
+
+def test_a_partly_opened_gripper_leaves_room_for_a_third_object() -> None:
+    # Fully opened (15 cm) fingers along the radial approach leave no spot for a
+    # third 5.5 cm object 3.5 cm inside the walls; opened to 9 cm they do.
+    def third_gap(grip: GripperFootprint) -> float:
+        placed: list[Placed] = []
+        for _ in range(3):
+            spot, gap = drop_spot(
+                CENTER, OUTER, APPROACH, 0.055, placed, gripper=grip, wall_margin=0.035, fill=CENTER
+            )
+            placed.append(Placed((float(spot[0]), float(spot[1])), 0.055))
+        return gap
+
+    assert third_gap(GripperFootprint()) < 0.01
+    assert third_gap(GripperFootprint(finger_half=0.075)) >= 0.01

@@ -133,6 +133,20 @@ def test_drop_in_bin_and_object_lost_in_transit() -> None:
     assert "lost in transit" in events.of_kind("failure")[0].message
 
 
+def test_release_gap_opens_the_jaws_only_that_much_wider_than_the_object() -> None:
+    can = Cyl(0.0, 0.6)
+    rig = _probe_rig([can])
+    _inputs()
+    assert run_behaviour(TryGraspLattice(), rig)[0] == Status.SUCCESS
+    held = rig.gripper.width
+    drop = DropInBin(params=DropInBinParams(release_gap=0.03))
+    st, _ = run_behaviour(drop, rig)
+    assert st == Status.SUCCESS and not can.held
+    assert rig.gripper.width == pytest.approx(held + 0.03, abs=1e-3)
+    # the fingers the drop spot keeps clear: half the opening plus a finger
+    assert drop.footprint.finger_half == pytest.approx((held + 0.03) / 2 + 0.03, abs=1e-3)
+
+
 def test_grasp_needs_its_inputs() -> None:
     st, events = run_behaviour(TryGraspLattice(), _probe_rig([]))
     assert st == Status.FAILURE and "needs a centre" in events.of_kind("failure")[0].message

@@ -85,6 +85,10 @@ params:
     type: int
     default: 6
     doc: ranked grasp attempts per object
+  release_gap:
+    type: float
+    default: 0.04
+    doc: at the release in the basket, open this much (m) wider than the held object, not fully, so the fingers need less room among the objects binned before
   return_lift:
     type: float
     default: 0.30
@@ -168,6 +172,7 @@ root:
                                                     joint_speed: "${carry_joint_speed}"
                                                     joint_accel: "${carry_joint_accel}"
                                                     accel: "${carry_accel}"
+                                                    release_gap: "${release_gap}"
                                                 - behaviour: RecordOutcome
                                                   name: BookBinned
                                                   params: {outcome: binned}
