@@ -355,6 +355,14 @@ class DropInBinParams:
         "not fully, so the opened fingers need less room among the objects binned before; "
         "None opens fully.",
     )
+    max_turn_deg: float = _doc(
+        0.0,
+        "upright carry: over the basket the tool may turn about the vertical by up to this "
+        "much (deg, both ways, in turn_step_deg steps, the smallest turn first) when the "
+        "grasp's own approach leaves no drop spot clear of the objects binned before (the "
+        "approach decides where the fingers and the body reach); 0: never turn.",
+    )
+    turn_step_deg: float = _doc(30.0, "upright carry: step of those turns (deg).")
     backoff: float = _doc(
         0.12,
         "upright carry: after opening, pull the fingers back along the approach this far (m) "
@@ -503,8 +511,8 @@ class DropInBin(DrivesArm):
         R = Rz @ rotation_matrix(here.q)
         quat = tuple(float(v) for v in geo.tool_quat(R[:, 2], R[:, 1]))
         approach = geo.unit(R[:2, 2])
-        self.quat = quat
-        self.approach_xy = approach
+        self.quat = self.quat0 = quat
+        self.approach_xy = self.approach0 = approach
         self.spot_tries = 0
         self.taken: list[Placed] = []
         return [
@@ -522,17 +530,42 @@ class DropInBin(DrivesArm):
         """
         p = self.params
         ws = self.rig.workspace
-        self.spot, gap = drop_spot(
-            ws.basket_xy,
-            ws.basket_size,
-            self.approach_xy,
-            self.radius,
-            [*self._placed, *self.taken],
-            hold_depth=p.hold_depth,
-            gripper=self.footprint,
-            wall_margin=p.wall_margin,
-            fill=ws.basket_xy,  # radial from the robot's base, at the origin
-        )
+        place = min(max(p.place_z, float(ws.table_z) + 0.05), self.drop_z)
+        turns = [0.0]
+        if p.max_turn_deg > 0.0 and p.turn_step_deg > 0.0:
+            for k in range(1, int(p.max_turn_deg / p.turn_step_deg + 1e-9) + 1):
+                turns += [k * p.turn_step_deg, -k * p.turn_step_deg]
+        best: tuple[float, np.ndarray, np.ndarray, tuple[float, ...]] | None = None
+        for turn in turns:
+            a = math.radians(turn)
+            c, s_ = math.cos(a), math.sin(a)
+            approach = np.array([[c, -s_], [s_, c]]) @ self.approach0
+            Rz = np.array([[c, -s_, 0.0], [s_, c, 0.0], [0.0, 0.0, 1.0]])
+            R = Rz @ rotation_matrix(self.quat0)
+            quat = tuple(float(v) for v in geo.tool_quat(R[:, 2], R[:, 1]))
+            spot, g = drop_spot(
+                ws.basket_xy,
+                ws.basket_size,
+                approach,
+                self.radius,
+                [*self._placed, *self.taken],
+                hold_depth=p.hold_depth,
+                gripper=self.footprint,
+                wall_margin=p.wall_margin,
+                fill=ws.basket_xy,  # radial from the robot's base, at the origin
+            )
+            drop = spot + approach * p.hold_depth
+            if turn != 0.0 and not all(
+                self.rig.arm.reachable(Pose((float(drop[0]), float(drop[1]), z), quat))
+                for z in (self.drop_z, place)
+            ):
+                continue
+            if best is None or g > best[0] + 1e-9:
+                best = (g, spot, approach, quat)
+            if g >= 0.01:
+                break
+        assert best is not None  # the grasp's own approach is always a candidate
+        gap, self.spot, self.approach_xy, self.quat = best
         if gap < 0.0:
             self.emit("info", f"basket crowded: the drop spot overlaps by {-gap * 100:.1f} cm")
         drop = self.spot + self.approach_xy * p.hold_depth
@@ -550,7 +583,6 @@ class DropInBin(DrivesArm):
                 )
             )
         legs.append(Leg(over, p.speed, p.accel, guard=self.guard, label="over basket"))
-        place = min(max(p.place_z, float(self.rig.workspace.table_z) + 0.05), self.drop_z)
         self.place = place
         ft = getattr(self.rig, "ft", None)
         lower_guard = self.guard
@@ -581,8 +613,19 @@ class DropInBin(DrivesArm):
         here = self.rig.arm.tcp_pose()
         back = here.xyz[:2] - self.approach_xy * p.backoff
         z = float(here.xyz[2])
+        g = self.rig.gripper
+
+        def still_held() -> None:
+            # Partly opened jaws still touching the object (it leans on a finger): open
+            # fully before pulling back, or the finger drags it along.
+            if g.state().grasp_detected:
+                g.move(g.max_width, p.force)
+
+        legs = [self._release(self.open_width)]
+        if self.open_width < float(g.max_width):
+            legs.append(action_leg(still_held, "open fully if held", until=_not_busy(g)))
         return [
-            self._release(self.open_width),
+            *legs,
             Leg(
                 here.with_position((float(back[0]), float(back[1]), z)),
                 p.speed,

@@ -546,6 +546,9 @@ class ProbeShapeFT(DrivesArm):
                 self.last_rec = rec
                 self.mem.free.carve_band(s, e, self.params.half_width * 0.8)
             elif r == "guarded" and leg is not None and leg.label == "down to probe height":
+                # Resting on what it landed on: the next move rises straight up; a back off
+                # along the last contact's line would drag that object (and tip it).
+                self.last_rec = None
                 if tries < 2:
                     # Landed on the object: start this probe further out (a search line
                     # by more: the object may reach past the footprint's far side).
@@ -555,6 +558,7 @@ class ProbeShapeFT(DrivesArm):
                 else:
                     self.notes.append(f"{kind} probe landed on something")
             elif r == "guarded":
+                self.last_rec = None
                 self.notes.append(f"{kind} probe bumped into something on the way")
             else:
                 self.notes.append(f"{kind} probe: {self.runner.error}")
@@ -1008,6 +1012,17 @@ class RankedGrasp(DrivesArm):
         q[5] += 2 * math.pi * k
         return Leg(here, self.params.unwind_speed, self.params.home_accel, label="unwind", joints=q)
 
+    def _home_joints(self, here: Pose) -> Leg:
+        """A joint move to the workspace's home posture (tool down, high over the table)."""
+        p = self.params
+        return Leg(
+            here,
+            p.home_speed,
+            p.home_accel,
+            label="home joints",
+            joints=np.asarray(self.rig.workspace.home_q, dtype=float),
+        )
+
     def _to_tool_down(self, here: Pose, pre: np.ndarray, top: float) -> Leg:
         """The move to the tool-down orientation above the pre-grasp, where the turn starts.
 
@@ -1019,13 +1034,7 @@ class RankedGrasp(DrivesArm):
         p = self.params
         q_down = memory_of(self).home_quat
         if q_down is None:
-            return Leg(
-                here,
-                p.home_speed,
-                p.home_accel,
-                label="home",
-                joints=np.asarray(self.rig.workspace.home_q, dtype=float),
-            )
+            return replace(self._home_joints(here), label="home")
         return Leg(
             Pose((float(pre[0]), float(pre[1]), top), q_down),
             p.transit_speed,
@@ -1036,6 +1045,7 @@ class RankedGrasp(DrivesArm):
     def _next_attempt(self, same: bool = False) -> None:
         """Plan the next candidate (or, with ``same``, the current one through the other turn)."""
         p = self.params
+        self.home_joints_tried = False
         arm = self.rig.arm
         if same and self.ref_try + 1 < len(_REF_TURNS_DEG):
             self.ref_try += 1
@@ -1208,7 +1218,25 @@ class RankedGrasp(DrivesArm):
                 if leg is not None and leg.label in ("over", "reference turn"):
                     self._next_attempt(same=True)  # the other reference turn, then the next
                     continue
-                if leg is not None and leg.label in ("rise", "unwind", "home", "down to pre-grasp"):
+                if leg is not None and leg.label == "home" and not self.home_joints_tried:
+                    # The straight line to the tool-down orientation left the workspace
+                    # (from a lateral pose near the base): a joint move to the home posture
+                    # instead, high above the objects, then the rest of the way over.
+                    self.home_joints_tried = True
+                    rest = self.runner.legs[self.runner.index + 1 :]
+                    self.runner = LegRunner(
+                        self.rig.arm,
+                        self.rig.clock,
+                        [self._home_joints(self.rig.arm.tcp_pose()), *rest],
+                    )
+                    continue
+                if leg is not None and leg.label in (
+                    "rise",
+                    "unwind",
+                    "home",
+                    "home joints",
+                    "down to pre-grasp",
+                ):
                     self.skipped += 1
                     self._next_attempt()
                     continue

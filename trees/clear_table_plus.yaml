@@ -89,6 +89,10 @@ params:
     type: float
     default: 0.04
     doc: at the release in the basket, open this much (m) wider than the held object, not fully, so the fingers need less room among the objects binned before
+  basket_max_turn_deg:
+    type: float
+    default: 90.0
+    doc: over the basket the tool may turn about the vertical by up to this much (deg) when the grasp's own approach leaves no drop spot clear of the objects binned before
   return_lift:
     type: float
     default: 0.30
@@ -173,6 +177,7 @@ root:
                                                     joint_accel: "${carry_joint_accel}"
                                                     accel: "${carry_accel}"
                                                     release_gap: "${release_gap}"
+                                                    max_turn_deg: "${basket_max_turn_deg}"
                                                 - behaviour: RecordOutcome
                                                   name: BookBinned
                                                   params: {outcome: binned}
