@@ -27,10 +27,24 @@ __all__ = ["Placed", "GripperFootprint", "drop_spot"]
 
 @dataclass(frozen=True)
 class Placed:
-    """An object already in the basket (or a place the lowering found taken): a disc."""
+    """An object already in the basket (or a place the lowering found taken).
+
+    A disc of ``radius`` about ``xy``; or, with ``half`` set, a rectangle of half
+    sizes ``half`` = (along ``axis``, across it) about ``xy``: a flat bottle held
+    across its narrow side stands as a 5 x 10 cm rectangle, not a 11 cm disc.
+    """
 
     xy: tuple[float, float]
     radius: float
+    half: tuple[float, float] | None = None
+    axis: tuple[float, float] | None = None
+
+    def corners(self) -> np.ndarray | None:
+        """The rectangle's four corners (4 x 2), or None for a disc."""
+        if self.half is None:
+            return None
+        e_a = unit(self.axis if self.axis is not None else (1.0, 0.0))
+        return _rect(as_xy(self.xy), e_a, self.half[0], self.half[1])
 
 
 @dataclass(frozen=True)
@@ -60,6 +74,58 @@ class GripperFootprint:
         )
 
 
+def _rect(c: np.ndarray, e_a: np.ndarray, ha: float, hc: float) -> np.ndarray:
+    """Corners of the rectangle about ``c`` with half sizes ``ha`` along ``e_a``, ``hc`` across."""
+    e_c = np.array([-e_a[1], e_a[0]])
+    return np.array(
+        [c + sa * ha * e_a + sc * hc * e_c for sa, sc in ((1, 1), (-1, 1), (-1, -1), (1, -1))]
+    )
+
+
+def _polygon_gap(p: np.ndarray, q: np.ndarray) -> float:
+    """Signed gap between two convex polygons (corners in order) by separating axes.
+
+    Positive: they are at least this far apart (exact when a face separates them,
+    a lower bound near corners); negative: they overlap by at least this much.
+    """
+    gap = -np.inf
+    for poly in (p, q):
+        edges = np.roll(poly, -1, axis=0) - poly
+        for e in edges:
+            n = np.array([-e[1], e[0]])
+            n = n / np.linalg.norm(n)
+            a, b = p @ n, q @ n
+            gap = max(gap, float(b.min() - a.max()), float(a.min() - b.max()))
+    return gap
+
+
+def _point_polygon_distance(x: np.ndarray, poly: np.ndarray) -> float:
+    """Distance from a point to a convex polygon; 0 inside."""
+    inside = True
+    best = np.inf
+    for i in range(len(poly)):
+        a, b = poly[i], poly[(i + 1) % len(poly)]
+        e = b - a
+        if (e[0] * (x[1] - a[1]) - e[1] * (x[0] - a[0])) < 0.0:
+            inside = False
+        t = float(np.clip((x - a) @ e / (e @ e), 0.0, 1.0))
+        best = min(best, float(np.linalg.norm(x - (a + t * e))))
+    return 0.0 if inside else best
+
+
+def _gap(a_xy: np.ndarray, a_r: float, a_poly: np.ndarray | None, b: Placed) -> float:
+    """Signed gap between a disc (``a_poly`` None) or polygon and a placed object."""
+    b_poly = b.corners()
+    b_xy = as_xy(b.xy)
+    if a_poly is None and b_poly is None:
+        return float(np.linalg.norm(a_xy - b_xy)) - a_r - b.radius
+    if a_poly is None:
+        return _point_polygon_distance(a_xy, b_poly) - a_r
+    if b_poly is None:
+        return _point_polygon_distance(b_xy, a_poly) - b.radius
+    return _polygon_gap(a_poly, b_poly)
+
+
 def _box_distance(p: np.ndarray, box: tuple[float, float, float, float]) -> float:
     """Distance from a point (a, c) to an axis-aligned box; 0 inside."""
     a0, a1, c0, c1 = box
@@ -76,15 +142,40 @@ def _clearances(
     e_c: np.ndarray,
     tcp: np.ndarray,
     gripper: GripperFootprint,
+    half: tuple[float, float] | None = None,
 ) -> float:
-    """Least gap (m) between the object disc or the gripper and any placed disc; inf if none."""
+    """Least gap (m) between the held object or the gripper and anything placed; inf if none.
+
+    The held object is a disc of ``radius``, or with ``half`` a rectangle (half
+    sizes along the approach and across it).
+    """
     gap = np.inf
+    poly = None if half is None else _rect(spot, e_a, half[0], half[1])
+    boxes = None
     for o in placed:
         xy = as_xy(o.xy)
-        gap = min(gap, float(np.linalg.norm(xy - spot)) - radius - o.radius)
-        local = np.array([(xy - tcp) @ e_a, (xy - tcp) @ e_c])
-        for box in gripper.boxes():
-            gap = min(gap, _box_distance(local, box) - o.radius)
+        if o.half is None and poly is None:
+            gap = min(gap, float(np.linalg.norm(xy - spot)) - radius - o.radius)
+        else:
+            gap = min(gap, _gap(spot, radius, poly, o))
+        if o.half is None:
+            local = np.array([(xy - tcp) @ e_a, (xy - tcp) @ e_c])
+            for box in gripper.boxes():
+                gap = min(gap, _box_distance(local, box) - o.radius)
+        else:
+            if boxes is None:
+                boxes = [
+                    _rect(
+                        tcp + e_a * (a0 + a1) / 2.0 + e_c * (c0 + c1) / 2.0,
+                        e_a,
+                        (a1 - a0) / 2.0,
+                        (c1 - c0) / 2.0,
+                    )
+                    for a0, a1, c0, c1 in gripper.boxes()
+                ]
+            o_poly = o.corners()
+            for b in boxes:
+                gap = min(gap, _polygon_gap(b, o_poly))
     return gap
 
 
@@ -101,6 +192,7 @@ def drop_spot(
     gap: float = 0.01,
     step: float = 0.01,
     fill: Sequence[float] | None = None,
+    half: tuple[float, float] | None = None,
 ) -> tuple[np.ndarray, float]:
     """The next object's centre in the basket, and its least gap to what is there.
 
@@ -119,12 +211,20 @@ def drop_spot(
     approach in the way of the next). When
     none does, the candidate with the largest gap is returned (negative: it
     overlaps), so a full basket still gets a drop.
+
+    With ``half`` (half sizes along the approach and across it) the held object
+    is that rectangle, turned with the approach, instead of the disc: for the
+    walls, the placed objects and the :class:`Placed` record of it.
     """
     c = as_xy(center)
-    hx = float(inner[0]) / 2.0 - radius - wall_margin
-    hy = float(inner[1]) / 2.0 - radius - wall_margin
     e_a = unit(approach)
     e_c = np.array([-e_a[1], e_a[0]])
+    ex = ey = radius
+    if half is not None:
+        ex = abs(e_a[0]) * half[0] + abs(e_c[0]) * half[1]
+        ey = abs(e_a[1]) * half[0] + abs(e_c[1]) * half[1]
+    hx = float(inner[0]) / 2.0 - ex - wall_margin
+    hy = float(inner[1]) / 2.0 - ey - wall_margin
     e_f = unit(fill) if fill is not None else e_a
     e_fc = np.array([-e_f[1], e_f[0]])
     if hx < 0.0 or hy < 0.0:
@@ -136,7 +236,8 @@ def drop_spot(
     for dx in xs:
         for dy in ys:
             spot = c + (dx, dy)
-            g = _clearances(spot, radius, placed, e_a, e_c, spot + e_a * hold_depth, gripper)
+            tcp = spot + e_a * hold_depth
+            g = _clearances(spot, radius, placed, e_a, e_c, tcp, gripper, half)
             if best_any is None or g > best_any[0]:
                 best_any = (g, spot)
             if g >= gap:

@@ -363,6 +363,11 @@ class DropInBinParams:
         "approach decides where the fingers and the body reach); 0: never turn.",
     )
     turn_step_deg: float = _doc(30.0, "upright carry: step of those turns (deg).")
+    turn_speed: float = _doc(
+        0.2,
+        "upright carry: speed (m/s) of the line over the basket when it turns the tool: a "
+        "fast turn swings a heavy object out of the jaws.",
+    )
     backoff: float = _doc(
         0.12,
         "upright carry: after opening, pull the fingers back along the approach this far (m) "
@@ -381,6 +386,14 @@ class DropInBin(DrivesArm):
     NAME = "DropInBin"
     Params = DropInBinParams
     NEEDS = ("arm", "gripper")
+    INPUTS = {
+        "grasp_depth": Port(
+            "float",
+            "Optional: the held object's size along the grasp's approach (m; RankedGrasp's). "
+            "With it the object's footprint in the basket is a rectangle (this by the jaw "
+            "width), not a disc.",
+        ),
+    }
 
     def setup(self, **kwargs: Any) -> None:
         """A new run: the basket is empty."""
@@ -404,6 +417,10 @@ class DropInBin(DrivesArm):
         self.over_basket = False
         width = float(g.state().width)
         self.radius = max(p.object_radius, width / 2.0 + 0.005)
+        depth = self.read("grasp_depth", None)
+        self.half: tuple[float, float] | None = None
+        if depth is not None and float(depth) > 0.0:
+            self.half = (float(depth) / 2.0 + 0.005, width / 2.0 + 0.005)
         full = GripperFootprint()
         self.open_width = float(g.max_width)
         self.footprint = full
@@ -514,6 +531,8 @@ class DropInBin(DrivesArm):
         self.quat = self.quat0 = quat
         self.approach_xy = self.approach0 = approach
         self.spot_tries = 0
+        self.no_turn = False
+        self.turned = False
         self.taken: list[Placed] = []
         return [
             Leg(here, p.joint_speed, p.joint_accel, guard=self.guard, label="swing", joints=q1),
@@ -532,7 +551,7 @@ class DropInBin(DrivesArm):
         ws = self.rig.workspace
         place = min(max(p.place_z, float(ws.table_z) + 0.05), self.drop_z)
         turns = [0.0]
-        if p.max_turn_deg > 0.0 and p.turn_step_deg > 0.0:
+        if p.max_turn_deg > 0.0 and p.turn_step_deg > 0.0 and not self.no_turn:
             for k in range(1, int(p.max_turn_deg / p.turn_step_deg + 1e-9) + 1):
                 turns += [k * p.turn_step_deg, -k * p.turn_step_deg]
         best: tuple[float, np.ndarray, np.ndarray, tuple[float, ...]] | None = None
@@ -553,6 +572,7 @@ class DropInBin(DrivesArm):
                 gripper=self.footprint,
                 wall_margin=p.wall_margin,
                 fill=ws.basket_xy,  # radial from the robot's base, at the origin
+                half=self.half,
             )
             drop = spot + approach * p.hold_depth
             if turn != 0.0 and not all(
@@ -566,6 +586,7 @@ class DropInBin(DrivesArm):
                 break
         assert best is not None  # the grasp's own approach is always a candidate
         gap, self.spot, self.approach_xy, self.quat = best
+        self.turned = float(self.approach_xy @ self.approach0) < 1.0 - 1e-6
         if gap < 0.0:
             self.emit("info", f"basket crowded: the drop spot overlaps by {-gap * 100:.1f} cm")
         drop = self.spot + self.approach_xy * p.hold_depth
@@ -582,7 +603,8 @@ class DropInBin(DrivesArm):
                     label="rise",
                 )
             )
-        legs.append(Leg(over, p.speed, p.accel, guard=self.guard, label="over basket"))
+        speed = min(p.speed, p.turn_speed) if self.turned else p.speed
+        legs.append(Leg(over, speed, p.accel, guard=self.guard, label="over basket"))
         self.place = place
         ft = getattr(self.rig, "ft", None)
         lower_guard = self.guard
@@ -606,6 +628,13 @@ class DropInBin(DrivesArm):
             )
         )
         return legs
+
+    def _here_placed(self) -> Placed:
+        """The held object as placed at the current drop spot (disc or rectangle)."""
+        axis = None
+        if self.half is not None:
+            axis = (float(self.approach_xy[0]), float(self.approach_xy[1]))
+        return Placed((float(self.spot[0]), float(self.spot[1])), self.radius, self.half, axis)
 
     def _release_legs(self) -> list[Leg]:
         """Open where the lowering ended, pull the fingers back along the approach, rise."""
@@ -656,7 +685,7 @@ class DropInBin(DrivesArm):
         ):
             # Resting on an object binned before: mark the place taken, try another spot.
             self.spot_tries += 1
-            self.taken.append(Placed((float(self.spot[0]), float(self.spot[1])), self.radius))
+            self.taken.append(self._here_placed())
             self.runner = LegRunner(self.rig.arm, self.rig.clock, self._spot_legs())
             return Status.RUNNING
         if self.stage == "upright" and (
@@ -688,6 +717,19 @@ class DropInBin(DrivesArm):
             self.stage = "upright"
             self.runner = LegRunner(self.rig.arm, self.rig.clock, self._upright_legs())
             return Status.RUNNING
+        if (
+            r == "error"
+            and self.stage == "upright"
+            and self.turned
+            and self.runner.current is not None
+            and self.runner.current.label == "over basket"
+        ):
+            # The line that turns the tool was refused (a singularity on the way): the
+            # drop spot for the grasp's own approach instead.
+            self.emit("info", f"turn over the basket refused ({self.runner.error})")
+            self.no_turn = True
+            self.runner = LegRunner(self.rig.arm, self.rig.clock, self._spot_legs())
+            return Status.RUNNING
         if r == "error" and self.stage == "upright":
             # The swing or the line over the basket was refused: carry tool-down instead.
             self.emit("info", f"upright carry refused ({self.runner.error}); carrying tool-down")
@@ -699,7 +741,7 @@ class DropInBin(DrivesArm):
         if self.rig.gripper.state().grasp_detected:
             return self.fail("the object did not leave the gripper")
         if self.stage == "release" and hasattr(self, "spot"):
-            self._placed.append(Placed((float(self.spot[0]), float(self.spot[1])), self.radius))
+            self._placed.append(self._here_placed())
         self.emit("object_binned", "object released over the basket")
         self.feedback_message = "object in the basket"
         return Status.SUCCESS

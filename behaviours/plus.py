@@ -817,6 +817,9 @@ class RankedGrasp(DrivesArm):
         "grasp_pose": Port("Pose", "The TCP pose of the successful grasp."),
         "grasp_attempts": Port("int", "How many times the jaws closed."),
         "grasp_width": Port("float", "The closed jaw width of the successful grasp (m)."),
+        "grasp_depth": Port(
+            "float", "The held object's size along the grasp's approach (m), from the outline."
+        ),
         "plus_memory": _MEMORY_PORT,
     }
 
@@ -1169,6 +1172,15 @@ class RankedGrasp(DrivesArm):
             shape=turned.to_json(),
         )
 
+    def _depth_along(self, approach: Any) -> float:
+        """The fitted outline's size along a horizontal direction (m)."""
+        s = self.shape
+        if s.kind != "rect":
+            return float(s.length)
+        d = geo.unit(np.asarray(approach, dtype=float))
+        u = s.axis
+        return abs(float(d @ u)) * s.length + abs(float(d[0] * u[1] - d[1] * u[0])) * s.width
+
     def _measured(self, width: float) -> None:
         """The jaws closed on the object at ``width``: a measurement of its size across them.
 
@@ -1303,6 +1315,7 @@ class RankedGrasp(DrivesArm):
                         self.write("grasp_pose", self.target_pose)
                         self.write("grasp_attempts", self.attempts)
                         self.write("grasp_width", float(st.width))
+                        self.write("grasp_depth", self._depth_along(self.cand.approach))
                         self.emit(
                             "grasp_result",
                             f"object grasped ({self.cand.label}): jaws at "
