@@ -307,6 +307,13 @@ class DropInBinParams:
     lost_ticks: int = _doc(
         25, "Ticks in a row without grasp detection that mean the object was lost."
     )
+    lost_closing: float | None = _doc(
+        None,
+        "If set: missing grasp detection means lost only once the jaws have also closed this "
+        "much (m) past their width at the start of the carry (a force-controlled grip closes "
+        "on an object that slips out); a heavy block swung fast loses finger contact for a "
+        "while but stays between the jaws. None: the detection alone.",
+    )
     carry: Literal["upright", "tool_down"] = _doc(
         "upright",
         "upright: keep the lateral grasp's orientation and swing the arm about its base to the "
@@ -358,9 +365,10 @@ class DropInBinParams:
     max_turn_deg: float = _doc(
         0.0,
         "upright carry: over the basket the tool may turn about the vertical by up to this "
-        "much (deg, both ways, in turn_step_deg steps, the smallest turn first) when the "
-        "grasp's own approach leaves no drop spot clear of the objects binned before (the "
-        "approach decides where the fingers and the body reach); 0: never turn.",
+        "much (deg): first to an approach along the basket's x or y axis (the one pointing "
+        "further from the robot first; objects and fingers in line with the walls pack "
+        "tighter), then not at all, then both ways in turn_step_deg steps; the first whose "
+        "drop spot keeps clear of the objects binned before is taken. 0: never turn.",
     )
     turn_step_deg: float = _doc(30.0, "upright carry: step of those turns (deg).")
     turn_speed: float = _doc(
@@ -441,7 +449,10 @@ class DropInBin(DrivesArm):
                 self.misses = 0
             else:
                 self.misses = 0 if st.grasp_detected else self.misses + 1
-            self.lost = self.empty >= 3 or self.misses >= p.lost_ticks
+            missed = self.misses >= p.lost_ticks
+            if missed and p.lost_closing is not None:
+                missed = st.width < width - p.lost_closing
+            self.lost = self.empty >= 3 or missed
             return self.lost
 
         self.guard = lost
@@ -552,6 +563,19 @@ class DropInBin(DrivesArm):
         place = min(max(p.place_z, float(ws.table_z) + 0.05), self.drop_z)
         turns = [0.0]
         if p.max_turn_deg > 0.0 and p.turn_step_deg > 0.0 and not self.no_turn:
+            # First the turns that point the approach along the basket's x or y axis, the
+            # one further from the robot first: objects and fingers in line with the walls
+            # pack tighter than turned ones, and the body stays on the robot's side.
+            ang = math.degrees(math.atan2(self.approach0[1], self.approach0[0]))
+            r = geo.unit(ws.basket_xy)
+            axes = sorted(
+                (0.0, 90.0, 180.0, -90.0),
+                key=lambda a: (
+                    -(math.cos(math.radians(a)) * r[0] + math.sin(math.radians(a)) * r[1])
+                ),
+            )[:2]
+            aligned = [((a - ang + 180.0) % 360.0) - 180.0 for a in axes]
+            turns = [t for t in aligned if abs(t) <= p.max_turn_deg] + turns
             for k in range(1, int(p.max_turn_deg / p.turn_step_deg + 1e-9) + 1):
                 turns += [k * p.turn_step_deg, -k * p.turn_step_deg]
         best: tuple[float, np.ndarray, np.ndarray, tuple[float, ...]] | None = None

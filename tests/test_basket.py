@@ -5,7 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from behaviours.basket import GripperFootprint, Placed, _box_distance, drop_spot
+from behaviours.basket import (
+    GripperFootprint,
+    Placed,
+    _box_distance,
+    _gap,
+    _polygon_gap,
+    _rect,
+    drop_spot,
+)
 
 CENTER = (0.69, 0.30)
 OUTER = (0.30, 0.32)
@@ -88,3 +96,48 @@ def test_a_partly_opened_gripper_leaves_room_for_a_third_object() -> None:
 
     assert third_gap(GripperFootprint()) < 0.01
     assert third_gap(GripperFootprint(finger_half=0.075)) >= 0.01
+
+
+def test_polygon_and_disc_gaps() -> None:
+    a = _rect(np.array([0.0, 0.0]), np.array([1.0, 0.0]), 0.05, 0.025)
+    b = _rect(np.array([0.2, 0.0]), np.array([0.0, 1.0]), 0.05, 0.025)
+    # a spans x to 0.05; b (turned 90 deg: its 0.025 half size along x) starts at 0.175
+    assert _polygon_gap(a, b) == pytest.approx(0.125)
+    c = _rect(np.array([0.06, 0.0]), np.array([1.0, 0.0]), 0.05, 0.025)
+    assert _polygon_gap(a, c) == pytest.approx(-0.04)  # overlapping by 4 cm along x
+    disc = Placed((0.0, 0.2), 0.05)
+    assert _gap(np.zeros(2), 0.0, a, disc) == pytest.approx(0.2 - 0.025 - 0.05)
+    rect = Placed((0.2, 0.0), 0.05, (0.05, 0.025), (0.0, 1.0))
+    assert _gap(np.zeros(2), 0.0, a, rect) == pytest.approx(0.125)
+    assert _gap(np.zeros(2), 0.03, None, rect) == pytest.approx(0.175 - 0.03)
+
+
+def test_flat_bottles_as_rectangles_leave_room_a_disc_would_not() -> None:
+    # 5 x 10 cm bottles held across their 5 cm side, the 10 cm along the approach (+x),
+    # fingers fully open: four such rectangles fit with a clear gap, where 5.5 cm discs
+    # leave room for two.
+    half = (0.055, 0.03)
+
+    def gaps(with_half):
+        placed: list[Placed] = []
+        out = []
+        for _ in range(4):
+            spot, g = drop_spot(
+                CENTER,
+                OUTER,
+                (1.0, 0.0),
+                0.055,
+                placed,
+                wall_margin=0.035,
+                fill=CENTER,
+                half=with_half,
+            )
+            out.append(g)
+            if with_half is not None:
+                corners = _rect(spot, np.array([1.0, 0.0]), *half)
+                assert np.all(np.abs(corners - CENTER) <= np.asarray(OUTER) / 2 - 0.035 + 1e-9)
+            placed.append(Placed((float(spot[0]), float(spot[1])), 0.055, with_half, (1.0, 0.0)))
+        return out
+
+    assert min(gaps(half)) >= 0.01
+    assert gaps(None)[2] < 0.0

@@ -8,7 +8,7 @@ import pytest
 from pipeline_fakes import Cyl, EventLog, FakeRig, bb, bb_set, run_behaviour
 from py_trees.common import Status
 
-from behaviours.basket import drop_spot
+from behaviours.basket import Placed, drop_spot
 from behaviours.grasp import DropInBin, DropInBinParams, TryGraspLattice, TryGraspLatticeParams
 from behaviours.motion import orientation_quat
 from hardware.interfaces import Pose, rotation_matrix
@@ -145,6 +145,55 @@ def test_release_gap_opens_the_jaws_only_that_much_wider_than_the_object() -> No
     assert rig.gripper.width == pytest.approx(held + 0.03, abs=1e-3)
     # the fingers the drop spot keeps clear: half the opening plus a finger
     assert drop.footprint.finger_half == pytest.approx((held + 0.03) / 2 + 0.03, abs=1e-3)
+
+
+def _drop_with(rig: FakeRig, drop: DropInBin, placed: list[Placed]) -> tuple[Status, EventLog]:
+    """Run ``drop`` once on ``rig`` with ``placed`` already in the basket."""
+    tree = py_trees.trees.BehaviourTree(root=drop)
+    events = EventLog()
+    tree.setup(rig=rig, events=events)
+    drop._placed = list(placed)
+    while rig.clock.now() < 400.0:
+        rig.advance(0.02)
+        tree.tick()
+        if drop.status != Status.RUNNING:
+            break
+    return drop.status, events
+
+
+def test_the_tool_turns_over_the_basket_when_its_own_approach_has_no_room() -> None:
+    # A binned object at the basket's near side leaves no clear spot for this grasp's
+    # approach; turned 90 degrees about the vertical, the fingers and body clear it.
+    ws = FakeRig().workspace
+    other = Placed((ws.basket_xy[0] - 0.06, ws.basket_xy[1]), 0.06)
+    for turn, turned in ((0.0, False), (90.0, True)):
+        can = Cyl(0.0, 0.6)
+        rig = _probe_rig([can])
+        _inputs()
+        assert run_behaviour(TryGraspLattice(), rig)[0] == Status.SUCCESS
+        drop = DropInBin(params=DropInBinParams(max_turn_deg=turn))
+        st, events = _drop_with(rig, drop, [other])
+        assert st == Status.SUCCESS and not can.held
+        a0, a = drop.approach0, drop.approach_xy
+        assert (abs(float(a0[0] * a[1] - a0[1] * a[0])) > 0.99) is turned
+        crowded = [e for e in events.of_kind("info") if "basket crowded" in e.message]
+        assert bool(crowded) is not turned  # the fingers or the body would meet it
+        clear = float(np.hypot(can.x - other.xy[0], can.y - other.xy[1])) - can.r - other.radius
+        assert clear >= 0.01
+
+
+def test_a_grasp_depth_makes_the_footprint_a_rectangle() -> None:
+    can = Cyl(0.0, 0.6)
+    rig = _probe_rig([can])
+    _inputs()
+    assert run_behaviour(TryGraspLattice(), rig)[0] == Status.SUCCESS
+    width = rig.gripper.width
+    bb_set("/grasp_depth", 0.2)
+    drop = DropInBin()
+    assert _drop_with(rig, drop, [])[0] == Status.SUCCESS
+    placed = drop._placed[-1]
+    assert placed.half == pytest.approx((0.105, width / 2 + 0.005))
+    assert placed.axis == pytest.approx(tuple(drop.approach_xy))
 
 
 def test_grasp_needs_its_inputs() -> None:

@@ -178,6 +178,7 @@ root:
                                                     accel: "${carry_accel}"
                                                     release_gap: "${release_gap}"
                                                     max_turn_deg: "${basket_max_turn_deg}"
+                                                    lost_closing: 0.005
                                                 - behaviour: RecordOutcome
                                                   name: BookBinned
                                                   params: {outcome: binned}
