@@ -583,9 +583,11 @@ class DropInBin(DrivesArm):
             a = math.radians(turn)
             c, s_ = math.cos(a), math.sin(a)
             approach = np.array([[c, -s_], [s_, c]]) @ self.approach0
-            Rz = np.array([[c, -s_, 0.0], [s_, c, 0.0], [0.0, 0.0, 1.0]])
-            R = Rz @ rotation_matrix(self.quat0)
-            quat = tuple(float(v) for v in geo.tool_quat(R[:, 2], R[:, 1]))
+            quat = self.quat0
+            if turn != 0.0:
+                Rz = np.array([[c, -s_, 0.0], [s_, c, 0.0], [0.0, 0.0, 1.0]])
+                R = Rz @ rotation_matrix(self.quat0)
+                quat = tuple(float(v) for v in geo.tool_quat(R[:, 2], R[:, 1]))
             spot, g = drop_spot(
                 ws.basket_xy,
                 ws.basket_size,

@@ -855,6 +855,7 @@ class RankedGrasp(DrivesArm):
                 cands = [replace(c, score=c.score - _RIVAL_PENALTY) for c in cands]
             self.cands += cands
         self.cands = self._top_candidates(shape) + self._rank_by_free_space(self.cands)
+        self.top_added = any(c.label.startswith("top") for c in self.cands)
         if not self.cands:
             self.error = (
                 f"no lateral grasp fits the fitted {shape.kind} "
@@ -865,7 +866,7 @@ class RankedGrasp(DrivesArm):
         self.ref_try = 0
         self._next_attempt()
 
-    def _top_candidates(self, shape: sf.Shape) -> list[sf.GraspCandidate]:
+    def _top_candidates(self, shape: sf.Shape, lying: bool = False) -> list[sf.GraspCandidate]:
         """Grasps from above for an outline too long to stand: jaws across its width.
 
         A rectangle at least ``lying_length`` long is no standing object of a
@@ -873,14 +874,15 @@ class RankedGrasp(DrivesArm):
         the lateral grasp height. The tool points down over the centre, the
         jaws across the width (then turned 15 degrees either way, then 3 cm to
         either side along the length); the ``approach`` of such a candidate is
-        the jaw axis.
+        the jaw axis. ``lying``: the object is known to lie lower than the
+        lateral grasp (the jaws closed on nothing there), whatever its length.
         """
         p = self.params
         g = self.rig.gripper
         if (
             p.lying_length <= 0
             or shape.kind != "rect"
-            or shape.length < p.lying_length
+            or (shape.length < p.lying_length and not lying)
             or shape.width > float(g.max_width) - 2 * p.min_clearance
         ):
             return []
@@ -1303,6 +1305,18 @@ class RankedGrasp(DrivesArm):
                 )
                 if self.cand.label.startswith("top"):
                     pass  # the outline's length is not in question
+                elif why == "empty grasp" and not self.top_added:
+                    # Closed on nothing at grasp height on a fitted outline: the object
+                    # lies lower than the jaws (tipped by a probe, shorter than its outline
+                    # says it stands). Grasps from above come next.
+                    tops = self._top_candidates(self.shape, lying=True)
+                    if tops:
+                        self.top_added = True
+                        self.cands[self.index + 1 : self.index + 1] = tops
+                        self.emit(
+                            "info",
+                            "closed on nothing at grasp height: grasps from above next",
+                        )
                 elif why == "jaws across a diagonal":
                     self._turned_square()
                 elif holds_object(g, p.min_width):
