@@ -165,3 +165,23 @@ def test_a_bottle_knocked_over_is_grasped_from_above() -> None:
     assert fit["length"] > plus.RankedGraspParams().lying_length, fit
     grasped = [e for e in res.events if e.kind == "grasp_result" and e.data.get("success")]
     assert grasped and "(top" in grasped[0].message, _describe(res)
+
+
+def test_jaws_closing_on_nothing_at_grasp_height_bring_the_grasps_from_above() -> None:
+    # The block is binned first; a search line then tips the mustard over. Its outline
+    # (12.9 x 8.8 cm) is too short to count as lying, the first lateral grasp closes on
+    # nothing above it, and the grasps from above come next.
+    scene = dataclasses.replace(
+        sim.Scene.default(),
+        objects=[
+            sim.ObjectSpec("block", (0.25, 0.75), 0.0),
+            sim.ObjectSpec("mustard", (-0.2, 0.55), 0.0),
+        ],
+        seed=782541189,
+    )
+    res, info = _run(scene)
+    assert info["objects_in_bin"] == 2, _describe(res)
+    notes = [e for e in res.events if "closed on nothing at grasp height" in e.message]
+    assert notes, _describe(res)
+    grasped = [e for e in res.events if e.kind == "grasp_result" and e.data.get("success")]
+    assert any("(top" in e.message and e.t > notes[0].t for e in grasped), _describe(res)
