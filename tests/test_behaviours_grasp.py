@@ -133,11 +133,17 @@ def test_drop_in_bin_and_object_lost_in_transit() -> None:
     assert "lost in transit" in events.of_kind("failure")[0].message
 
 
-def test_release_gap_opens_the_jaws_only_that_much_wider_than_the_object() -> None:
+def _holding_a_can() -> tuple[Cyl, FakeRig]:
+    """A fake rig whose gripper holds a can grasped at (0, 0.6)."""
     can = Cyl(0.0, 0.6)
     rig = _probe_rig([can])
     _inputs()
     assert run_behaviour(TryGraspLattice(), rig)[0] == Status.SUCCESS
+    return can, rig
+
+
+def test_release_gap_opens_the_jaws_only_that_much_wider_than_the_object() -> None:
+    can, rig = _holding_a_can()
     held = rig.gripper.width
     drop = DropInBin(params=DropInBinParams(release_gap=0.03))
     st, _ = run_behaviour(drop, rig)
@@ -167,10 +173,7 @@ def test_the_tool_turns_over_the_basket_when_its_own_approach_has_no_room() -> N
     ws = FakeRig().workspace
     other = Placed((ws.basket_xy[0] - 0.06, ws.basket_xy[1]), 0.06)
     for turn, turned in ((0.0, False), (90.0, True)):
-        can = Cyl(0.0, 0.6)
-        rig = _probe_rig([can])
-        _inputs()
-        assert run_behaviour(TryGraspLattice(), rig)[0] == Status.SUCCESS
+        can, rig = _holding_a_can()
         drop = DropInBin(params=DropInBinParams(max_turn_deg=turn))
         st, events = _drop_with(rig, drop, [other])
         assert st == Status.SUCCESS and not can.held
@@ -183,10 +186,7 @@ def test_the_tool_turns_over_the_basket_when_its_own_approach_has_no_room() -> N
 
 
 def test_a_grasp_depth_makes_the_footprint_a_rectangle() -> None:
-    can = Cyl(0.0, 0.6)
-    rig = _probe_rig([can])
-    _inputs()
-    assert run_behaviour(TryGraspLattice(), rig)[0] == Status.SUCCESS
+    can, rig = _holding_a_can()
     width = rig.gripper.width
     bb_set("/grasp_depth", 0.2)
     drop = DropInBin()
