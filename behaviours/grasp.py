@@ -39,6 +39,13 @@ def holds_object(gripper: Any, min_width: float) -> bool:
     return bool(st.grasp_detected) and st.width > min_width
 
 
+def _turned_about_z(q: Any, angle: float) -> tuple[tuple[float, ...], np.ndarray]:
+    """A tool orientation turned by ``angle`` (rad) about the vertical: quaternion, matrix."""
+    c, s_ = math.cos(angle), math.sin(angle)
+    R = np.array([[c, -s_, 0.0], [s_, c, 0.0], [0.0, 0.0, 1.0]]) @ rotation_matrix(q)
+    return tuple(float(v) for v in geo.tool_quat(R[:, 2], R[:, 1])), R
+
+
 def _not_busy(gripper: Any) -> Any:
     return lambda: not gripper.state().busy
 
@@ -534,10 +541,7 @@ class DropInBin(DrivesArm):
         turn = (turn + math.pi) % (2.0 * math.pi) - math.pi
         q1 = q.copy()
         q1[0] += turn
-        c, s_ = math.cos(turn), math.sin(turn)
-        Rz = np.array([[c, -s_, 0.0], [s_, c, 0.0], [0.0, 0.0, 1.0]])
-        R = Rz @ rotation_matrix(here.q)
-        quat = tuple(float(v) for v in geo.tool_quat(R[:, 2], R[:, 1]))
+        quat, R = _turned_about_z(here.q, turn)
         approach = geo.unit(R[:2, 2])
         self.quat = self.quat0 = quat
         self.approach_xy = self.approach0 = approach
@@ -583,11 +587,7 @@ class DropInBin(DrivesArm):
             a = math.radians(turn)
             c, s_ = math.cos(a), math.sin(a)
             approach = np.array([[c, -s_], [s_, c]]) @ self.approach0
-            quat = self.quat0
-            if turn != 0.0:
-                Rz = np.array([[c, -s_, 0.0], [s_, c, 0.0], [0.0, 0.0, 1.0]])
-                R = Rz @ rotation_matrix(self.quat0)
-                quat = tuple(float(v) for v in geo.tool_quat(R[:, 2], R[:, 1]))
+            quat = self.quat0 if turn == 0.0 else _turned_about_z(self.quat0, a)[0]
             spot, g = drop_spot(
                 ws.basket_xy,
                 ws.basket_size,
