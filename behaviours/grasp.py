@@ -141,7 +141,7 @@ class TryGraspLattice(DrivesArm):
         self._next_attempt()
 
     def _pose(self, xy: np.ndarray, z: float, q: tuple[float, ...]) -> Pose:
-        return Pose((float(xy[0]), float(xy[1]), float(z)), q)
+        return self.clear_of_table(Pose((float(xy[0]), float(xy[1]), float(z)), q), "grasp pose")
 
     def _next_attempt(self) -> None:
         p = self.params
@@ -205,7 +205,7 @@ class TryGraspLattice(DrivesArm):
             pose=[*grasp.position],
             offset=[e.behind, e.side, float(np.degrees(e.yaw))],
         )
-        self.runner = LegRunner(arm, self.rig.clock, legs)
+        self.runner = self.run_legs(legs)
 
     def update(self) -> Status:
         """Drive the attempts."""
@@ -247,9 +247,7 @@ class TryGraspLattice(DrivesArm):
                     here = self.rig.arm.tcp_pose()
                     up = here.with_position(here.xyz + [0.0, 0.0, p.lift])
                     self.phase = "lift"
-                    self.runner = LegRunner(
-                        self.rig.arm,
-                        self.rig.clock,
+                    self.runner = self.run_legs(
                         [Leg(up, p.transit_speed, p.accel, label="lift")],
                     )
                     return Status.RUNNING
@@ -272,9 +270,7 @@ class TryGraspLattice(DrivesArm):
                 here = self.rig.arm.tcp_pose()
                 back = here.xyz - np.r_[self._dir(), 0.0] * p.approach_distance
                 self.phase = "backout"
-                self.runner = LegRunner(
-                    self.rig.arm,
-                    self.rig.clock,
+                self.runner = self.run_legs(
                     [
                         action_leg(
                             lambda: g.move(g.max_width, p.force),
@@ -474,10 +470,10 @@ class DropInBin(DrivesArm):
         from_above = float(rotation_matrix(here.q)[2, 2]) < -0.7
         if p.carry == "upright" and not from_above:
             self.stage = "rise"
-            self.runner = LegRunner(self.rig.arm, self.rig.clock, [rise])
+            self.runner = self.run_legs([rise])
         else:
             self.stage = "tool_down"
-            self.runner = LegRunner(self.rig.arm, self.rig.clock, [rise, *self._tool_down_legs()])
+            self.runner = self.run_legs([rise, *self._tool_down_legs()])
 
     def _release(self, width: float | None = None) -> Leg:
         g = self.rig.gripper
@@ -712,7 +708,7 @@ class DropInBin(DrivesArm):
             # Resting on an object binned before: mark the place taken, try another spot.
             self.spot_tries += 1
             self.taken.append(self._here_placed())
-            self.runner = LegRunner(self.rig.arm, self.rig.clock, self._spot_legs())
+            self.runner = self.run_legs(self._spot_legs())
             return Status.RUNNING
         if self.stage == "upright" and (
             r == "done"
@@ -730,18 +726,18 @@ class DropInBin(DrivesArm):
         ):
             # Over the basket, low (or resting on an object binned before): let go.
             self.stage = "release"
-            self.runner = LegRunner(self.rig.arm, self.rig.clock, self._release_legs())
+            self.runner = self.run_legs(self._release_legs())
             return Status.RUNNING
         if r == "guarded" and self.stage == "upright" and self.over_basket:
             # Slipped out over the basket: it fell in. Open and check as after a drop.
             self.stage = "release"
-            self.runner = LegRunner(self.rig.arm, self.rig.clock, self._release_legs())
+            self.runner = self.run_legs(self._release_legs())
             return Status.RUNNING
         if r == "guarded":
             return self.fail("object lost in transit")
         if r == "done" and self.stage == "rise":
             self.stage = "upright"
-            self.runner = LegRunner(self.rig.arm, self.rig.clock, self._upright_legs())
+            self.runner = self.run_legs(self._upright_legs())
             return Status.RUNNING
         if (
             r == "error"
@@ -754,13 +750,13 @@ class DropInBin(DrivesArm):
             # drop spot for the grasp's own approach instead.
             self.emit("info", f"turn over the basket refused ({self.runner.error})")
             self.no_turn = True
-            self.runner = LegRunner(self.rig.arm, self.rig.clock, self._spot_legs())
+            self.runner = self.run_legs(self._spot_legs())
             return Status.RUNNING
         if r == "error" and self.stage == "upright":
             # The swing or the line over the basket was refused: carry tool-down instead.
             self.emit("info", f"upright carry refused ({self.runner.error}); carrying tool-down")
             self.stage = "tool_down"
-            self.runner = LegRunner(self.rig.arm, self.rig.clock, self._tool_down_legs())
+            self.runner = self.run_legs(self._tool_down_legs())
             return Status.RUNNING
         if r == "error":
             return self.fail(f"carry to the basket: {self.runner.error}")

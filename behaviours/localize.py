@@ -242,9 +242,7 @@ class LinearScanFT(_ScanBehaviour):
             return
         self.line = self.lines[i]
         self.backoffs = 0
-        self.runner = LegRunner(
-            self.rig.arm, self.rig.clock, self.line_legs(self.line, self.probe_z, self.transit_z)
-        )
+        self.runner = self.run_legs(self.line_legs(self.line, self.probe_z, self.transit_z))
 
     def update(self) -> Status:
         """Run lines until a scan contact or the last line."""
@@ -274,9 +272,7 @@ class LinearScanFT(_ScanBehaviour):
                 self.backoffs += 1
                 d = self.line.direction * self.params.landing_backoff
                 self.line = geo.ScanLine(tuple(self.line.s - d), self.line.end, self.line.index)
-                self.runner = LegRunner(
-                    self.rig.arm,
-                    self.rig.clock,
+                self.runner = self.run_legs(
                     self.line_legs(self.line, self.probe_z, self.transit_z),
                 )
                 return Status.RUNNING
@@ -383,7 +379,7 @@ class OrthogonalProbe(_ScanBehaviour):
                 label="back off",
             )
         ]
-        self.runner = LegRunner(self.rig.arm, self.rig.clock, legs)
+        self.runner = self.run_legs(legs)
         self.pending = (transit_z, probe_z)
 
     def update(self) -> Status:
@@ -397,9 +393,7 @@ class OrthogonalProbe(_ScanBehaviour):
         if r == "done" and self.pending is not None:
             transit_z, probe_z = self.pending
             self.pending = None
-            self.runner = LegRunner(
-                self.rig.arm, self.rig.clock, self.line_legs(self.oline, probe_z, transit_z)
-            )
+            self.runner = self.run_legs(self.line_legs(self.oline, probe_z, transit_z))
             return Status.RUNNING
         if (
             r == "guarded"

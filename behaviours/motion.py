@@ -10,14 +10,14 @@ hardware outcome; every failure path returns FAILURE with a reason.
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Literal
 
 import numpy as np
 
 from behaviours import geometry as geo
 from bt_blind.behaviour import BlindBehaviour, Port, Status
-from hardware.interfaces import Pose
+from hardware.interfaces import Pose, quat_slerp
 
 __all__ = [
     "Leg",
@@ -33,6 +33,9 @@ __all__ = [
     "BEHAVIOURS",
     "orientation_quat",
 ]
+
+#: How far above the envelope's slow zone a line that crosses it is split (m).
+_ZONE_MARGIN = 0.005
 
 #: UR10e-safe defaults (m/s, m/s^2): well inside the robot's 1 m/s TCP limit.
 TRANSIT_SPEED = 0.35
@@ -99,18 +102,38 @@ def action_leg(
 
 
 class LegRunner:
-    """Runs legs one after the other on an arm without blocking.
+    """Runs legs one after the other on an arm without blocking, planned inside its envelope.
 
     Call :meth:`poll` once per tick; it returns ``"running"``, ``"done"`` (every
     leg finished), ``"guarded"`` (a guard fired, the arm was stopped and has come
     to rest; :attr:`guard_pose` is the TCP pose when it fired) or ``"error"``
     (:attr:`error` says why: unreachable target, a refused or aborted command,
     a watchdog timeout).
+
+    When the arm has a safety envelope (``arm.envelope``, as the rigs' safety
+    layer has), each leg is planned inside it as it starts (:meth:`within`):
+    speeds and accelerations above the caps are lowered to them, a line that
+    enters the slow zone is split where it crosses it and runs at the slow
+    speed below, and a linear target the body cannot reach with its
+    clearances is raised until it can. Each change is reported through
+    ``note(message, **data)`` (the behaviours turn it into an ``envelope``
+    event), never made silently; the safety layer still refuses what is left.
     """
 
-    def __init__(self, arm: Any, clock: Any, legs: list[Leg], *, timeout_factor: float = 10.0):
+    def __init__(
+        self,
+        arm: Any,
+        clock: Any,
+        legs: list[Leg],
+        *,
+        timeout_factor: float = 10.0,
+        note: Callable[..., Any] | None = None,
+    ):
         self.arm = arm
         self.clock = clock
+        self.envelope = getattr(arm, "envelope", None)
+        self.note = note
+        self._noted: set[str] = set()
         self.legs = list(legs)
         self.index = 0
         self.cmd: int | None = None
@@ -127,9 +150,99 @@ class LegRunner:
         """The leg in progress (None when all are done)."""
         return self.legs[self.index] if self.index < len(self.legs) else None
 
+    def _say(self, message: str, **data: Any) -> None:
+        if self.note is not None and message not in self._noted:
+            self._noted.add(message)
+            self.note(message, **data)
+
+    def _lowered(self, leg: Leg, speed: float, accel: float, unit: str, kind: str) -> None:
+        parts = []
+        if speed < leg.speed - 1e-9:
+            parts.append(f"{kind}speed {leg.speed:.3g} -> {speed:.3g} {unit}")
+        if accel < leg.accel - 1e-9:
+            parts.append(f"{kind}acceleration {leg.accel:.3g} -> {accel:.3g} {unit}^2")
+        if parts:
+            self._say(f"{leg.label}: {', '.join(parts)} (the envelope's caps)", label=leg.label)
+
+    def within(self, leg: Leg) -> Leg:
+        """The leg planned inside the envelope (the legs after it may gain a split-off part)."""
+        env = self.envelope
+        if env is None or (leg.pose is None and leg.joints is None):
+            return leg
+        lim = env.limits
+        q_now = np.asarray(self.arm.joint_positions(), dtype=float)
+        if leg.joints is not None:
+            speed = min(leg.speed, lim.max_joint_speed)
+            accel = min(leg.accel, lim.max_joint_accel)
+            speed = min(speed, env.tcp_speed_cap(q_now, np.asarray(leg.joints, float), speed))
+            self._lowered(leg, speed, accel, "rad/s", "joint ")
+            return replace(leg, speed=speed, accel=accel)
+        speed = min(leg.speed, lim.max_linear_speed)
+        accel = min(leg.accel, lim.max_linear_accel)
+        self._lowered(leg, speed, accel, "m/s", "")
+        pose = leg.pose
+        assert pose is not None
+        lift = env.lift_to_clear(pose, q_now)
+        if 0.001 < lift < 0.5:
+            raised = pose.with_position(pose.xyz + [0.0, 0.0, lift])
+            self._say(
+                f"{leg.label}: target raised {1000 * lift:.0f} mm to z = {raised.xyz[2]:.3f} m, "
+                "so the arm keeps its clearance above the table",
+                label=leg.label,
+                lift=lift,
+            )
+            pose = raised
+        here = self.arm.tcp_pose()
+        if leg.guard is not None:
+            # A guarded leg searches up to its target: where the envelope ends the
+            # line first (the tool nearing the base, say), the search ends there.
+            reach = env.line_reach(q_now, pose)
+            if reach < 1.0:
+                end = Pose(
+                    tuple(float(v) for v in here.xyz + reach * (pose.xyz - here.xyz)),
+                    tuple(float(v) for v in quat_slerp(here.q, pose.q, reach)),
+                )
+                self._say(
+                    f"{leg.label}: ends after {100 * reach:.0f} % of the line, at "
+                    f"{np.round(end.xyz, 3).tolist()}: further, the arm would leave the envelope",
+                    label=leg.label,
+                    reach=reach,
+                )
+                pose = end
+        leg = replace(leg, pose=pose, speed=speed, accel=accel)
+        z0, z1, zs = float(here.xyz[2]), float(pose.xyz[2]), lim.slow_zone_z
+        if min(z0, z1) >= zs - 1e-9 or speed <= lim.slow_speed + 1e-12:
+            return leg
+        slow = replace(leg, speed=lim.slow_speed)
+        zs += _ZONE_MARGIN  # split a little above the zone: the arm stops within mm of a target
+        if max(z0, z1) <= zs:
+            self._say(
+                f"{leg.label}: {speed:.3g} -> {lim.slow_speed:.3g} m/s in the slow zone "
+                f"(below z = {lim.slow_zone_z:.3f} m)",
+                label=leg.label,
+            )
+            return slow
+        s = (zs - z0) / (z1 - z0)
+        cross = Pose(
+            tuple(float(v) for v in here.xyz + s * (pose.xyz - here.xyz)),
+            tuple(float(v) for v in quat_slerp(here.q, pose.q, s)),
+        )
+        self._say(
+            f"{leg.label}: {lim.slow_speed:.3g} m/s below z = {lim.slow_zone_z:.3f} m (the slow zone)",
+            label=leg.label,
+        )
+        if z1 < z0:  # down: fast to the zone, slow inside it
+            first, second = replace(leg, pose=cross), slow
+        else:  # up: slow out of the zone, then fast
+            first, second = replace(slow, pose=cross), leg
+        self.legs.insert(self.index + 1, second)
+        return first
+
     def _start(self, leg: Leg) -> bool:
         now = self.clock.now()
         self.started_at = now
+        leg = self.within(leg)
+        self.legs[self.index] = leg
         if leg.pose is None and leg.joints is None:
             if leg.action is not None:
                 leg.action()
@@ -236,6 +349,41 @@ class DrivesArm(BlindBehaviour):
     behaviour interrupted by a parent never leaves the arm moving.
     """
 
+    def run_legs(self, legs: list[Leg]) -> LegRunner:
+        """A :class:`LegRunner` for ``legs`` on the rig's arm; its envelope notes become events."""
+        return LegRunner(
+            self.rig.arm,
+            self.rig.clock,
+            legs,
+            note=lambda message, **data: self.emit("envelope", message, **data),
+        )
+
+    def clear_of_table(self, pose: Pose, what: str = "target") -> Pose:
+        """``pose`` raised as far as the safety envelope needs for the arm to keep its clearance.
+
+        A lateral grasp at a pad's lowest point can put the wrist below the
+        envelope's table clearance; the grasp then runs that much higher,
+        said in an ``envelope`` event. Unchanged without an envelope.
+        """
+        envelope = getattr(self.rig.arm, "envelope", None)
+        if envelope is None:
+            return pose
+        lift = envelope.lift_to_clear(pose, self.rig.arm.joint_positions())
+        if not 0.0 < lift < 0.5:
+            return pose
+        raised = pose.with_position(pose.xyz + [0.0, 0.0, lift])
+        said = self.__dict__.setdefault("_envelope_said", set())
+        key = (what, round(lift, 2))
+        if key not in said:
+            said.add(key)
+            self.emit(
+                "envelope",
+                f"{what} raised {1000 * lift:.0f} mm to z = {raised.xyz[2]:.3f} m: lower, the "
+                "arm would break its clearance above the table",
+                lift=lift,
+            )
+        return raised
+
     def terminate(self, new_status: Status) -> None:
         """Stop the arm when preempted (interrupted while RUNNING)."""
         runner = getattr(self, "runner", None)
@@ -263,7 +411,7 @@ class MovingBehaviour(DrivesArm):
         if isinstance(plan, str):
             self.plan_error = plan
         else:
-            self.runner = LegRunner(self.rig.arm, self.rig.clock, plan)
+            self.runner = self.run_legs(plan)
 
     def plan(self) -> list[Leg] | str:
         """The legs to run, or a reason to fail."""
@@ -393,7 +541,7 @@ class RetreatParams:
 
     lift: float = _doc(0.08, "First rise straight up by this much (m), where the arm can.")
     speed: float = _doc(1.0, "Joint speed of the return (rad/s).")
-    accel: float = _doc(2.0, "Joint acceleration (rad/s^2).")
+    accel: float = _doc(1.5, "Joint acceleration (rad/s^2).")
 
 
 class Retreat(MovingBehaviour):

@@ -483,7 +483,7 @@ class ProbeShapeFT(DrivesArm):
                 )
                 s = t
             self.current = (s, e, kind, tries)
-            self.runner = LegRunner(self.rig.arm, self.rig.clock, self._probe_legs(s, e))
+            self.runner = self.run_legs(self._probe_legs(s, e))
             return
         self.runner = None
 
@@ -633,7 +633,7 @@ class ProbeShapeFT(DrivesArm):
             up = here.with_position((here.xyz[0], here.xyz[1], self.transit_z))
             legs.append(Leg(up, p.transit_speed, TRANSIT_ACCEL, label="rise", optional=True))
         self.current = None
-        self.runner = LegRunner(self.rig.arm, self.rig.clock, legs)
+        self.runner = self.run_legs(legs)
         return Status.RUNNING
 
     def _queue_round(
@@ -765,7 +765,7 @@ class RankedGraspParams:
     basket_margin: float = _doc(
         0.06, "An arm corridor this close to the basket's walls is blocked (m)."
     )
-    home_accel: float = _doc(2.0, "Joint acceleration of that move (rad/s^2).")
+    home_accel: float = _doc(1.5, "Joint acceleration of that move (rad/s^2).")
     max_width_excess: float = _doc(
         0.03, "Refuse to lift when the closed width exceeds the fitted width by this (m)."
     )
@@ -969,7 +969,7 @@ class RankedGrasp(DrivesArm):
         )
 
     def _pose(self, xy: np.ndarray, z: float, q: tuple[float, ...]) -> Pose:
-        return Pose((float(xy[0]), float(xy[1]), float(z)), q)
+        return self.clear_of_table(Pose((float(xy[0]), float(xy[1]), float(z)), q), "grasp pose")
 
     def _rank_by_free_space(self, cands: list[sf.GraspCandidate]) -> list[sf.GraspCandidate]:
         """Prefer approaches whose arm corridor is known empty (stable sort).
@@ -1071,7 +1071,7 @@ class RankedGrasp(DrivesArm):
                 self.legs_over, self.legs_down, self.target_pose = planned
                 self.cand = c
                 self.phase = "over"
-                self.runner = LegRunner(arm, self.rig.clock, self.legs_over)
+                self.runner = self.run_legs(self.legs_over)
                 self._emit_attempt()
                 return
             d = np.asarray(c.approach, dtype=float)
@@ -1127,7 +1127,7 @@ class RankedGrasp(DrivesArm):
         self.cand = self.cands[self.index]
         self.target_pose = grasp
         self.phase = "over"
-        self.runner = LegRunner(arm, self.rig.clock, legs)
+        self.runner = self.run_legs(legs)
         self._emit_attempt()
 
     def _emit_attempt(self) -> None:
@@ -1238,9 +1238,7 @@ class RankedGrasp(DrivesArm):
                     # instead, high above the objects, then the rest of the way over.
                     self.home_joints_tried = True
                     rest = self.runner.legs[self.runner.index + 1 :]
-                    self.runner = LegRunner(
-                        self.rig.arm,
-                        self.rig.clock,
+                    self.runner = self.run_legs(
                         [self._home_joints(self.rig.arm.tcp_pose()), *rest],
                     )
                     continue
@@ -1262,7 +1260,7 @@ class RankedGrasp(DrivesArm):
                     self._next_attempt(same=True)
                     continue
                 self.phase = "approach"
-                self.runner = LegRunner(self.rig.arm, self.rig.clock, self.legs_down)
+                self.runner = self.run_legs(self.legs_down)
                 continue
             if self.phase == "approach":
                 self.attempts += 1
@@ -1280,9 +1278,7 @@ class RankedGrasp(DrivesArm):
                     here = self.rig.arm.tcp_pose()
                     self.closed_width = float(st.width)
                     self.phase = "lift"
-                    self.runner = LegRunner(
-                        self.rig.arm,
-                        self.rig.clock,
+                    self.runner = self.run_legs(
                         [
                             Leg(
                                 here.with_position(here.xyz + [0.0, 0.0, p.lift]),
@@ -1363,9 +1359,7 @@ class RankedGrasp(DrivesArm):
                 if self.cand.label.startswith("top"):
                     back, lift = here.xyz[:2], 0.1  # straight up, off the object
                 self.phase = "backout"
-                self.runner = LegRunner(
-                    self.rig.arm,
-                    self.rig.clock,
+                self.runner = self.run_legs(
                     [
                         self._jaws_leg("open"),
                         Leg(

@@ -138,7 +138,7 @@ class SweepStepParams:
         "right_to_left", "Sweep direction; the paper goes right (+x) to left."
     )
     speed: float = _doc(1.0, "Joint speed of the step (rad/s; the UR10e allows 2.09 on the base).")
-    accel: float = _doc(2.0, "Joint acceleration (rad/s^2).")
+    accel: float = _doc(1.5, "Joint acceleration (rad/s^2).")
 
 
 class SweepStep(MovingBehaviour):
@@ -362,6 +362,19 @@ class DescendUntilSkinContact(MovingBehaviour):
         q1 = q0.copy()
         q1[1] += dq
         q1[3] -= dq
+        envelope = getattr(self.rig.arm, "envelope", None)
+        if envelope is not None:
+            reach = envelope.joint_reach(q0, q1)
+            if reach < 1.0:
+                q1 = q0 + reach * (q1 - q0)
+                self.emit(
+                    "envelope",
+                    f"descent ends at tilt {math.degrees(-q1[1]):.1f} deg, not "
+                    f"{p.min_tilt_deg:.1f}: lower, the arm would break its clearance above the table",
+                    tilt_deg=math.degrees(-q1[1]),
+                )
+                if reach * dq <= 1e-3:
+                    return "the safety envelope leaves no room to descend from here"
         reach = max(float(np.hypot(here.xyz[0], here.xyz[1])), 0.3)
         accel = max(p.accel / reach, 0.1)
         self.slow_leg = Leg(
@@ -422,7 +435,7 @@ class DescendUntilSkinContact(MovingBehaviour):
         if self.contact is None and self.slow_zone and not self.slowed:
             # Near the objects' heights: go on slowly from here.
             self.slowed = True
-            self.runner = LegRunner(self.rig.arm, self.rig.clock, [self.slow_leg])
+            self.runner = self.run_legs([self.slow_leg])
             return Status.RUNNING
         if self.contact is None:
             return self.fail("no skin contact down to the safety height")

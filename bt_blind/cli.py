@@ -134,11 +134,25 @@ def _cmd_run(args: argparse.Namespace) -> int:
         ):
             if given:
                 raise UsageError(f"{flag} applies to --rig sim (this run uses --rig {args.rig})")
-    if args.rig != "real":
+    if args.rig == "null" and args.config:
+        raise UsageError("--config applies to --rig sim or real (this run uses --rig null)")
+    if args.rig != "real" and args.dry_run:
+        raise UsageError("--dry-run applies to --rig real (the other rigs never move a robot)")
+    if args.no_safety:
+        if args.rig != "sim":
+            raise UsageError(
+                f"--no-safety applies to --rig sim only (this run uses --rig {args.rig}): "
+                "the robot always runs behind its safety envelope"
+            )
         if args.config:
-            raise UsageError(f"--config applies to --rig real (this run uses --rig {args.rig})")
-        if args.dry_run:
-            raise UsageError("--dry-run applies to --rig real (the other rigs never move a robot)")
+            raise UsageError("--no-safety and --config: a config gives the envelope's limits")
+        print(
+            "bt-blind: warning: --no-safety: no safety envelope checks this run's motions; "
+            "the real robot would refuse some of them, and its results are not comparable "
+            "to published ones",
+            file=sys.stderr,
+            flush=True,
+        )
     overrides = parse_sets(args.set)
     tree = load_tree(args.tree, overrides)
     scene = None
@@ -158,6 +172,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         config=args.config,
         seed=args.seed,
         dry_run=args.dry_run,
+        safety=not args.no_safety,
     )
     try:
         runner = Runner(tree, rig, rate_hz=args.rate, max_time=args.max_time, observers=observers)
@@ -411,9 +426,19 @@ def _register_core(sub: Any) -> None:
         "--json", action="store_true", help="print the result as one JSON line (the last line)"
     )
     p.add_argument("--gui", action="store_true", help="open the PyBullet window (sim)")
-    p.add_argument("--config", metavar="RIG.yaml", help="rig configuration (real)")
+    p.add_argument(
+        "--config",
+        metavar="RIG.yaml",
+        help="rig configuration (real); with --rig sim, the safety envelope's limits "
+        "(default: the shipped configs/ur10e_airskin.yaml's)",
+    )
     p.add_argument(
         "--dry-run", action="store_true", help="real rig: simulate behind the real safety checks"
+    )
+    p.add_argument(
+        "--no-safety",
+        action="store_true",
+        help="sim only, for research: run without the safety envelope (loud; off by default)",
     )
     p.set_defaults(func=_cmd_run)
 

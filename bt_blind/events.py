@@ -22,6 +22,7 @@ KINDS = (
     "object_binned",
     "failure",
     "fault",
+    "envelope",
 )
 
 

@@ -69,6 +69,18 @@ def parse_object(text: str) -> Any:
         raise located(e, SceneError) from None
 
 
+def _limits(config: str | os.PathLike[str] | None) -> Any:
+    """The safety limits of a rig config; None (no envelope) without one."""
+    if config is None:
+        return None
+    from hardware.rig_config import load_rig_config
+
+    try:
+        return load_rig_config(os.fspath(config)).limits
+    except HardwareInputError as e:
+        raise located(e, ConfigError) from None
+
+
 def make_rig(
     kind: str,
     *,
@@ -77,11 +89,14 @@ def make_rig(
     config: str | os.PathLike[str] | None = None,
     seed: int | None = None,
     dry_run: bool = False,
+    safety: bool = True,
 ) -> Any:
     """A rig of the given kind (``null``, ``sim`` or ``real``).
 
     ``sim``: ``scene`` (default ``Scene.default()``), ``seed`` replaces the
-    scene's seed, ``gui`` opens the PyBullet window. ``real``: ``config`` (a rig
+    scene's seed, ``gui`` opens the PyBullet window; the arm runs behind the
+    safety envelope of ``config`` (default: the shipped real-robot config's
+    limits), or with ``safety=False`` behind none. ``real``: ``config`` (a rig
     YAML file) is required; ``dry_run`` never moves the robot. Mistakes raise
     UsageError/SceneError/ConfigError (exit 2); a fault while connecting raises
     HardwareError (exit 3).
@@ -96,8 +111,10 @@ def make_rig(
             scene = sim.Scene.default()
         if seed is not None:
             scene = dataclasses.replace(scene, seed=int(seed))
+        # no config: the simulator's default envelope, the shipped real-robot config's limits
+        envelope = {} if safety and config is None else {"limits": _limits(config)}
         try:
-            return sim.SimRig(scene, gui=gui)
+            return sim.SimRig(scene, gui=gui, **envelope)
         except HardwareInputError as e:
             raise located(e, SceneError) from None
         except RigFault as e:

@@ -51,19 +51,27 @@ skin:
 
 workspace:
   table_z: 0.0                  # table surface in the base frame (m)
+  safety_height: 0.10           # the paper's safety height: the floor of the whole-body skin descent (m)
   scan_x: [-0.40, 0.40]         # the area the trees search (m)
   scan_y: [0.25, 0.95]
   basket: {xy: [0.69, 0.30], drop_z: 0.45, size: [0.30, 0.32]}
   home_q: [-1.5708, -1.9, 1.9, -1.571, -1.571, 0.0]   # rad: raised over the table, tool down
 
+# The safety envelope (docs/real-robot.md, "The safety envelope"): every command, in the
+# simulation too, is checked along its planned path against these; a command that breaks one
+# is refused, never changed.
 safety:
-  box: {x: [-0.80, 0.90], y: [0.10, 1.25], z: [0.0, 1.20]}   # the TCP stays inside (m)
-  clearance: 0.10               # TCP never below table_z + 0.10 m (the paper's safety height)
-  max_linear_speed: 0.40        # m/s
-  max_linear_accel: 1.2         # m/s^2
+  box: {x: [-1.35, 1.35], y: [0.10, 1.60], z: [0.0, 1.20]}   # the cell the TCP stays in (m): the stretched sweep reaches 1.3 m
+  arm_clearance: 0.02           # every link and skin pad stays this far above the table plane (m)
+  tool_clearance: 0.01          # wrist 3, the gripper and the fingertips (m): probes and grasps go low
+  base_radius: 0.12             # the tool keeps this far from the base's axis (m; the base housing is 9.5 cm)
+  slow_zone_height: 0.15        # with the TCP below this height above the table ...
+  slow_speed: 0.10              # ... it moves at most this fast (m/s): the scan speeds (reduced mode)
+  max_linear_speed: 0.50        # m/s
+  max_linear_accel: 1.5         # m/s^2
   max_joint_speed: 1.05         # rad/s
   max_joint_accel: 1.5          # rad/s^2
-  force_limit: 60.0             # N at the wrist: above it the arm stops
+  force_limit: 100.0            # N at the wrist: above it the arm stops (UR's own recovery-mode force limit)
   stop_decel: 3.0               # m/s^2 of that stop
 
 watchdog:

@@ -39,4 +39,15 @@ class NullRig:
 
     def info(self) -> dict:
         """No objects on a null rig."""
-        return {"rig": "null", "objects_total": None, "objects_in_bin": None}
+        return {
+            "rig": "null",
+            "objects_total": None,
+            "objects_in_bin": None,
+            # no arm: nothing to check, nothing refused
+            "safety": {
+                "enabled": False,
+                "commands_checked": 0,
+                "commands_refused": 0,
+                "violations": [],
+            },
+        }

@@ -36,21 +36,26 @@ from typing import Any
 
 import numpy as np
 
+from hardware.body import BodyModel
 from hardware.clock import WallClock
-from hardware.interfaces import Arm, Clock, ForceTorque, Gripper, Pose, RigFault, Skin, Workspace
+from hardware.interfaces import Arm, Clock, ForceTorque, Gripper, RigFault, Skin, Workspace
 from hardware.rig_config import RigConfig, load_rig_config
-from hardware.safety import SafeArm
+from hardware.safety import Envelope, SafeArm, tool_matrix
 
-__all__ = ["RealRig", "DryRunRig", "make_real_rig", "tcp_fk_for"]
+__all__ = ["RealRig", "DryRunRig", "make_real_rig", "envelope_for"]
 
 
-def tcp_fk_for(tcp_offset: tuple[float, ...]) -> Callable[[np.ndarray], np.ndarray]:
-    """Forward kinematics of the TCP for a UR tool offset (flange -> TCP pose vector)."""
-    from hardware import kinematics
-
-    tool_pose = Pose.from_ur(list(tcp_offset))
-    tool = kinematics.pose_to_matrix(tool_pose.xyz, tool_pose.q)
-    return lambda q: kinematics.fk(np.asarray(q, dtype=float), tool)
+def envelope_for(config: RigConfig) -> Envelope:
+    """The safety envelope of a rig config: its limits over its tool, its pads and the gripper."""
+    return Envelope(
+        config.limits,
+        tool=tool_matrix(config.robot.tcp_offset),
+        body=BodyModel(
+            config.skin.pads,
+            tcp_offset=float(np.linalg.norm(config.robot.tcp_offset[:3])),
+            max_width=config.gripper.max_width,
+        ),
+    )
 
 
 class RealRig:
@@ -82,9 +87,7 @@ class RealRig:
         self.gripper = gripper
         self.skin = skin
         self.workspace: Workspace = config.workspace
-        self.arm: Arm = SafeArm(
-            arm, config.limits, ft=ft, clock=self.clock, tcp_fk=tcp_fk_for(config.robot.tcp_offset)
-        )
+        self.arm: Arm = SafeArm(arm, envelope=envelope_for(config), ft=ft, clock=self.clock)
         self.faults: list[str] = []
         self.overruns = 0
         self.cycles = 0
@@ -318,8 +321,8 @@ class DryRunRig:
 
     Trees see the config's workspace (table height, scan area, basket, home
     pose), so they command the poses the real run would; the simulated arm
-    sits behind a :class:`~hardware.safety.SafeArm` with the config's limits
-    and the real TCP offset (joint moves are checked along their path).
+    sits behind a :class:`~hardware.safety.SafeArm` with the config's envelope
+    (its limits, its tool offset and its pads), as the real arm would.
     ``info()["safety"]`` lists every refusal and safety stop.
     """
 
@@ -332,6 +335,7 @@ class DryRunRig:
         self.skin = sim_rig.skin
         self.ft = sim_rig.ft
         self.gripper = sim_rig.gripper
+        self.arm = sim_rig.arm
         sim_ws = sim_rig.workspace
         self.workspace = replace(config.workspace)
         self.notes: list[str] = []
@@ -340,18 +344,10 @@ class DryRunRig:
                 f"the config's table is at z = {config.workspace.table_z:.3f} m, the simulated one at "
                 f"{sim_ws.table_z:.3f} m: contacts happen at the simulator's heights"
             )
-        self.arm = SafeArm(
-            sim_rig.arm,
-            config.limits,
-            ft=sim_rig.ft,
-            clock=sim_rig.clock,
-            tcp_fk=tcp_fk_for(config.robot.tcp_offset),
-        )
 
     def advance(self, dt: float) -> None:
-        """Step the simulation, then run the force guard."""
+        """Step the simulation (its safety layer runs the force guard)."""
         self.sim.advance(dt)
-        self.arm.poll()
 
     def safe_stop(self) -> None:
         """Stop the simulated actuators."""
@@ -369,7 +365,6 @@ class DryRunRig:
                 "rig": "dry-run",
                 "dry_run": True,
                 "config": self.config.path,
-                "safety": self.arm.summary(),
                 "notes": list(self.notes),
             }
         )
@@ -389,5 +384,8 @@ def make_real_rig(
     if dry_run:
         from hardware.sim import Scene, SimRig
 
-        return DryRunRig(config, SimRig(scene if scene is not None else Scene.default(), gui=gui))
+        sim = SimRig(
+            scene if scene is not None else Scene.default(), gui=gui, envelope=envelope_for(config)
+        )
+        return DryRunRig(config, sim)
     return RealRig.connect(config)

@@ -580,7 +580,11 @@ def _safety(r: _Reader, node: yaml.Node | None) -> SafetyLimits | None:
         return None
     keys = (
         "box",
-        "clearance",
+        "arm_clearance",
+        "tool_clearance",
+        "base_radius",
+        "slow_zone_height",
+        "slow_speed",
         "max_linear_speed",
         "max_linear_accel",
         "max_joint_speed",
@@ -605,7 +609,13 @@ def _safety(r: _Reader, node: yaml.Node | None) -> SafetyLimits | None:
     vals = dict(
         box_min=box_min,
         box_max=box_max,
-        clearance=r.number(m, "clearance", "safety", d.clearance, lo=0.05, hi=1.0),
+        arm_clearance=r.number(m, "arm_clearance", "safety", d.arm_clearance, lo=0.005, hi=0.5),
+        tool_clearance=r.number(m, "tool_clearance", "safety", d.tool_clearance, lo=0.002, hi=0.5),
+        base_radius=r.number(m, "base_radius", "safety", d.base_radius, lo=0.095, hi=0.6),
+        slow_zone_height=r.number(
+            m, "slow_zone_height", "safety", d.slow_zone_height, lo=0.01, hi=1.0
+        ),
+        slow_speed=r.number(m, "slow_speed", "safety", d.slow_speed, lo=0.001, hi=1.0),
         max_linear_speed=r.number(
             m, "max_linear_speed", "safety", d.max_linear_speed, lo=0.001, hi=1.0
         ),
@@ -637,12 +647,13 @@ def _workspace(
     """The workspace section; the table height also goes into the safety limits."""
     if node is None:
         return None, limits
-    keys = ("table_z", "scan_x", "scan_y", "basket", "home_q")
+    keys = ("table_z", "safety_height", "scan_x", "scan_y", "basket", "home_q")
     m = r.mapping(node, "workspace", keys, required=("table_z", "basket"))
     if m is None:
         return None, limits
     d = Workspace()
     table_z = r.number(m, "table_z", "workspace", d.table_z)
+    safety_height = r.number(m, "safety_height", "workspace", d.safety_clearance, lo=0.02, hi=0.5)
     if limits is not None:
         limits = replace(limits, table_z=table_z)
     scan_x = r.interval(m, "scan_x", "workspace", d.x_range)
@@ -692,7 +703,7 @@ def _workspace(
                 )
     return Workspace(
         table_z=table_z,
-        safety_clearance=limits.clearance if limits is not None else d.safety_clearance,
+        safety_clearance=safety_height,
         x_range=scan_x,
         y_range=scan_y,
         basket_xy=basket_xy,

@@ -1,26 +1,32 @@
-"""The safety layer: every commanded motion is checked before it reaches an arm.
+"""The safety envelope: every commanded motion, simulated or real, is checked before it moves.
 
-Safety belongs to the rig, not to trees: :class:`SafeArm` wraps any
-:class:`~hardware.interfaces.Arm` (the UR10e adapter, or the simulated arm in
-a dry run) and implements the same protocol. Before a command is sent it is
-checked against :class:`SafetyLimits`:
+Safety belongs to the rig, not to trees. :class:`Envelope` is the robot cell's
+safety configuration as a UR integrator would write it (docs/real-robot.md,
+"The safety envelope"), checked along the planned path of every command, not
+only at its end:
 
-* the workspace box (the target TCP position, and for joint moves the TCP
-  along the interpolated joint path when forward kinematics is available);
-* the table clearance (10 cm by default, the paper's safety height): the TCP
-  never goes below ``table_z + clearance``, except for a straight vertical
-  retreat upwards;
-* the speed and acceleration caps (linear and joint);
-* finite numbers, six joints, joints within +-360 deg.
+* **the cell**: the TCP stays inside the workspace box;
+* **the table plane**: every link and skin pad (:class:`~hardware.body.BodyModel`,
+  zone ``ARM``) stays ``arm_clearance`` above the table, wrist 3, the gripper
+  and the fingertips (zone ``TOOL``) ``tool_clearance``;
+* **the robot's own base**: the tool stays ``base_radius`` away from the base's axis;
+* **the slow zone**: with the TCP below ``slow_zone_height`` above the table, its
+  speed is capped at ``slow_speed`` (UR's reduced mode, triggered by a plane);
+* **speed and acceleration caps**, Cartesian and joint; finite numbers, six
+  joints inside +-360 deg;
+* **a wrist-force stop** (:meth:`SafeArm.poll`): above ``force_limit`` the arm
+  stops; until the force falls below 80 % of it only motions out of the
+  contact (at least 10 % of their length along the reaction force) are accepted.
 
-A refused command is not sent: :meth:`SafeArm.move_linear` returns a command
-id whose :meth:`SafeArm.motion` reports ``error="refused: ..."`` (behaviours
-then fail with that reason), and the refusal is recorded in
-:attr:`SafeArm.violations`. :meth:`SafeArm.poll`, called by the rig every
-cycle, watches the wrist F/T sensor: a force above the limit stops the arm at
-once and aborts the current command; until the force falls back below 80 % of
-the limit only motions away from the contact (along the measured reaction
-force) are accepted.
+:class:`SafeArm` wraps any :class:`~hardware.interfaces.Arm` (the UR10e adapter,
+the simulated arm) and implements the same protocol. A refused command is not
+sent: :meth:`SafeArm.move_linear` returns a command id whose
+:meth:`SafeArm.motion` reports ``error="refused by the safety layer: ..."``
+naming the limit, and the refusal is recorded in :attr:`SafeArm.violations`.
+The layer refuses; it never changes a command. Planning inside the envelope is
+the behaviours' job, and the envelope offers them the queries for it
+(:meth:`Envelope.lift_to_clear`, :meth:`Envelope.joint_reach`,
+:meth:`Envelope.tcp_speed_cap`).
 
 Pure numpy; nothing here talks to hardware directly.
 """
@@ -28,34 +34,75 @@ Pure numpy; nothing here talks to hardware directly.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from enum import Enum
 
 import numpy as np
 
-from hardware.interfaces import Arm, Clock, ForceTorque, MotionState, Pose
+from hardware import kinematics as kin
+from hardware.body import BodyModel, Zone
+from hardware.interfaces import Arm, Clock, ForceTorque, MotionState, Pose, quat_slerp
 
-__all__ = ["SafetyLimits", "Violation", "SafeArm", "JOINT_LIMIT"]
+__all__ = [
+    "SafetyLimits",
+    "LimitKind",
+    "Violation",
+    "Envelope",
+    "SafeArm",
+    "JOINT_LIMIT",
+    "tool_matrix",
+]
 
 #: UR10e joint range, every joint: +-360 degrees.
 JOINT_LIMIT = 2.0 * math.pi
 
-# Forward kinematics hook: joint angles -> 4x4 TCP pose in the base frame.
-TcpFk = Callable[[np.ndarray], np.ndarray]
+# Path sampling: a linear path every 2 cm (and 0.1 rad of turn), a joint path every 0.05 rad.
+_LINE_STEP = 0.02
+_TURN_STEP = 0.1
+_JOINT_STEP = 0.05
+_MAX_SAMPLES = 96
+
+
+class LimitKind(str, Enum):
+    """Which limit a refused command or a safety stop broke."""
+
+    BOX = "box"
+    CLEARANCE = "clearance"
+    BASE = "base"
+    SLOW_ZONE = "slow_zone"
+    SPEED = "speed"
+    ACCEL = "accel"
+    JOINTS = "joints"
+    NONFINITE = "nonfinite"
+    FORCE = "force"
+
+
+Problem = tuple[LimitKind, str]
 
 
 @dataclass(frozen=True)
 class SafetyLimits:
-    """The limits every commanded motion must respect (the rig config's ``safety`` section)."""
+    """The limits every commanded motion must respect (the rig config's ``safety`` section).
 
-    box_min: tuple[float, float, float] = (-0.80, 0.15, 0.0)
-    "Lower corner (x, y, z) of the box the TCP must stay in, base frame, m."
-    box_max: tuple[float, float, float] = (0.80, 1.20, 1.20)
-    "Upper corner (x, y, z) of that box, m."
+    The defaults are the shipped ``configs/ur10e_airskin.yaml`` (a test keeps them equal).
+    """
+
+    box_min: tuple[float, float, float] = (-1.35, 0.10, 0.0)
+    "Lower corner (x, y, z) of the cell the TCP must stay in, base frame, m."
+    box_max: tuple[float, float, float] = (1.35, 1.60, 1.20)
+    "Upper corner (x, y, z) of that cell, m."
     table_z: float = 0.0
     "Height of the table surface in the base frame, m."
-    clearance: float = 0.10
-    "Least height of the TCP above the table, m (the paper's 10 cm safety height)."
+    arm_clearance: float = 0.02
+    "Least height of every link and skin pad above the table plane, m."
+    tool_clearance: float = 0.01
+    "Least height of wrist 3, the gripper and the fingertips above the table plane, m."
+    base_radius: float = 0.12
+    "The tool stays this far (horizontally) from the base's axis, m (base housing 9.5 cm)."
+    slow_zone_height: float = 0.15
+    "Below this height of the TCP above the table the speed cap is slow_speed, m."
+    slow_speed: float = 0.10
+    "TCP speed cap in the slow zone, m/s (the scan speeds)."
     max_linear_speed: float = 0.5
     "Cap on Cartesian TCP speed, m/s."
     max_linear_accel: float = 1.5
@@ -64,7 +111,7 @@ class SafetyLimits:
     "Cap on the leading joint's speed, rad/s (the UR10e allows 2.09 on the base joints)."
     max_joint_accel: float = 1.5
     "Cap on the leading joint's acceleration, rad/s^2."
-    force_limit: float = 60.0
+    force_limit: float = 100.0
     "Wrist force (N) above which the arm is stopped."
     stop_decel: float = 3.0
     "Deceleration (m/s^2) of the stop the force guard commands."
@@ -76,7 +123,11 @@ class SafetyLimits:
                     f"workspace box {axis}: lower bound {lo} must be below upper bound {hi}"
                 )
         for name in (
-            "clearance",
+            "arm_clearance",
+            "tool_clearance",
+            "base_radius",
+            "slow_zone_height",
+            "slow_speed",
             "max_linear_speed",
             "max_linear_accel",
             "max_joint_speed",
@@ -90,27 +141,31 @@ class SafetyLimits:
                 )
 
     @property
-    def min_z(self) -> float:
-        """The lowest TCP height allowed: table plus clearance (and the box floor)."""
-        return max(self.table_z + self.clearance, self.box_min[2])
+    def slow_zone_z(self) -> float:
+        """The height below which the TCP moves at slow_speed at most."""
+        return self.table_z + self.slow_zone_height
 
-    def check_point(self, p: np.ndarray, what: str = "target") -> tuple[str, str] | None:
-        """``(kind, message)`` if a TCP position breaks the box or the clearance, else None."""
+    def clearance(self, zone: Zone) -> float:
+        """The least height above the table of a body part in ``zone``."""
+        return self.arm_clearance if zone is Zone.ARM else self.tool_clearance
+
+    def check_point(self, p: np.ndarray, what: str = "target") -> Problem | None:
+        """A problem if a TCP position is not finite or leaves the cell's box, else None."""
         if not np.all(np.isfinite(p)):
-            return "nonfinite", f"{what} position {tuple(p)} is not a finite number"
+            return LimitKind.NONFINITE, f"{what} position {tuple(p)} is not a finite number"
         for i, axis in enumerate("xyz"):
             lo, hi = self.box_min[i], self.box_max[i]
             if not lo <= p[i] <= hi:
                 return (
-                    "box",
+                    LimitKind.BOX,
                     f"{what} {_fmt(p)} is outside the workspace box: {axis} = {p[i]:.3f} m "
                     f"not in [{lo:.3f}, {hi:.3f}]",
                 )
-        if p[2] < self.min_z - 1e-9:
+        if p[2] < self.table_z + self.tool_clearance - 1e-9:
             return (
-                "clearance",
-                f"{what} z = {p[2]:.3f} m is below the table clearance {self.min_z:.3f} m "
-                f"(table {self.table_z:.3f} + {self.clearance:.3f})",
+                LimitKind.CLEARANCE,
+                f"{what} z = {p[2]:.3f} m is below the tool clearance "
+                f"{self.table_z + self.tool_clearance:.3f} m",
             )
         return None
 
@@ -120,7 +175,7 @@ class Violation:
     """A refused command or a safety stop: when (rig seconds), what kind, and why."""
 
     t: float | None
-    kind: str
+    kind: LimitKind
     message: str
     command: str
     target: tuple[float, ...] = field(default=())
@@ -129,7 +184,7 @@ class Violation:
         """A JSON-ready dict."""
         return {
             "t": self.t,
-            "kind": self.kind,
+            "kind": self.kind.value,
             "message": self.message,
             "command": self.command,
             "target": list(self.target),
@@ -140,30 +195,305 @@ def _fmt(p: np.ndarray) -> str:
     return "(" + ", ".join(f"{float(v):.3f}" for v in p) + ")"
 
 
-class SafeArm:
-    """An :class:`~hardware.interfaces.Arm` that checks every command against :class:`SafetyLimits`.
+def tool_matrix(tcp_offset: tuple[float, ...] | float) -> np.ndarray:
+    """The flange-to-TCP transform of a UR tool offset (pose vector, or a distance along z)."""
+    if isinstance(tcp_offset, (int, float)):
+        T = np.eye(4)
+        T[2, 3] = float(tcp_offset)
+        return T
+    tool = Pose.from_ur(list(tcp_offset))
+    return kin.pose_to_matrix(tool.xyz, tool.q)
 
-    ``ft`` (optional) feeds the force guard in :meth:`poll`; ``tcp_fk`` (optional)
-    maps joint angles to the 4x4 TCP pose so joint moves are checked along
-    their path; ``clock`` stamps the violations.
+
+class Envelope:
+    """The limits plus the robot's body: checks along paths, and queries for planning inside.
+
+    ``tool`` is the flange-to-TCP transform and ``body`` the collision model; without
+    them (a test arm with no kinematics) only the TCP box and the caps are checked.
+    """
+
+    def __init__(
+        self,
+        limits: SafetyLimits,
+        *,
+        tool: np.ndarray | None = None,
+        body: BodyModel | None = None,
+    ) -> None:
+        self.limits = limits
+        self.tool = None if tool is None else np.asarray(tool, dtype=float)
+        self.tool_inv = None if tool is None else np.linalg.inv(self.tool)
+        self.body = body
+        if body is not None:
+            self._floor = np.array([limits.table_z + limits.clearance(z) for z in body.zones])
+            self._tool_zone = body.zones == Zone.TOOL
+            self._names = body.names()
+
+    # ------------------------------------------------------------------ geometry
+
+    def tcp(self, q: np.ndarray) -> np.ndarray:
+        """TCP poses (N, 4, 4) of joint configurations (N, 6)."""
+        T = kin.fk(np.atleast_2d(q))
+        return T @ self.tool if self.tool is not None else T
+
+    def line_configs(self, q0: np.ndarray, target: Pose) -> tuple[np.ndarray, np.ndarray] | str:
+        """Joint configurations and TCP positions along the straight line to ``target``.
+
+        Solved as the controller does (nearest IK solution, sample by sample);
+        a string says why the line cannot be followed.
+        """
+        assert self.tool_inv is not None
+        T0 = self.tcp(q0)[0]
+        p0, quat0 = kin.matrix_to_pose(T0)
+        p1 = np.asarray(target.position, dtype=float)
+        quat1 = np.asarray(target.quat, dtype=float)
+        length = float(np.linalg.norm(p1 - p0))
+        turn = 2.0 * math.acos(min(1.0, abs(float(np.dot(quat0, quat1)))))
+        n = int(min(_MAX_SAMPLES, max(2, math.ceil(max(length / _LINE_STEP, turn / _TURN_STEP)))))
+        qs = [np.asarray(q0, dtype=float)]
+        ps = [p0]
+        T = np.eye(4)
+        for s in np.linspace(0.0, 1.0, n + 1)[1:]:
+            p = p0 + s * (p1 - p0)
+            T = kin.pose_to_matrix(p, quat_slerp(quat0, quat1, float(s)))
+            q = kin.ik(T @ self.tool_inv, q_near=qs[-1])
+            if q is None:
+                return f"no joint solution at {100 * s:.0f} % of the line to {_fmt(p1)}"
+            qs.append(q)
+            ps.append(p)
+        return np.array(qs), np.array(ps)
+
+    def _body_problem(self, Q: np.ndarray, what: str) -> Problem | None:
+        """The first sample of ``Q`` whose body breaks the table plane or enters the base."""
+        if self.body is None:
+            return None
+        lim = self.limits
+        low = self.body.lowest_z(Q)
+        start = low[0]
+        # a part already below its clearance may move, but never lower
+        bad = (low < self._floor - 1e-9) & (low < start - 1e-6)
+        if bad.any():
+            i, k = np.argwhere(bad)[0]
+            return (
+                LimitKind.CLEARANCE,
+                f"{what}: {self._names[k]} would be {low[i, k] - lim.table_z:.3f} m above the "
+                f"table, below its clearance {self._floor[k] - lim.table_z:.3f} m",
+            )
+        dist = self.body.base_distance(Q)[:, self._tool_zone]
+        bad = (dist < lim.base_radius - 1e-9) & (dist < dist[0] - 1e-6)
+        if bad.any():
+            i, k = np.argwhere(bad)[0]
+            name = [n for n, t in zip(self._names, self._tool_zone, strict=True) if t][k]
+            return (
+                LimitKind.BASE,
+                f"{what}: {name} would come {dist[i, k]:.3f} m from the base's axis "
+                f"(the tool keeps {lim.base_radius:.3f} m away)",
+            )
+        return None
+
+    # ------------------------------------------------------------------ checks
+
+    def check_linear(
+        self, q0: np.ndarray | None, start: Pose, target: Pose, speed: float, accel: float
+    ) -> Problem | None:
+        """A problem if a straight-line move from ``start`` (joints ``q0``) breaks a limit."""
+        lim = self.limits
+        problem = _check_rate(speed, lim.max_linear_speed, "speed", "m/s")
+        problem = problem or _check_rate(accel, lim.max_linear_accel, "acceleration", "m/s^2")
+        if problem is not None:
+            return problem
+        q = np.asarray(target.quat, dtype=float)
+        if not np.all(np.isfinite(q)) or abs(float(np.linalg.norm(q)) - 1.0) > 1e-3:
+            return (
+                LimitKind.NONFINITE,
+                f"target orientation {tuple(target.quat)} is not a unit quaternion",
+            )
+        p1 = np.asarray(target.position, dtype=float)
+        p0 = np.asarray(start.position, dtype=float)
+        problem = lim.check_point(p1)
+        if problem is not None and not _recovering(problem, p0, p1, lim):
+            return problem
+        low_z = min(p0[2], p1[2])
+        if low_z < lim.slow_zone_z - 1e-9 and speed > lim.slow_speed + 1e-12:
+            return (
+                LimitKind.SLOW_ZONE,
+                f"speed {speed:.3f} m/s with the TCP at z = {low_z:.3f} m: below "
+                f"{lim.slow_zone_z:.3f} m the cap is {lim.slow_speed:.3f} m/s",
+            )
+        if self.tool is None or q0 is None:
+            return None
+        path = self.line_configs(q0, target)
+        if isinstance(path, str):
+            return None  # the arm itself cannot follow the line and says so
+        return self._body_problem(path[0], "on the line")
+
+    def check_joints(
+        self, q0: np.ndarray | None, q: np.ndarray, speed: float, accel: float
+    ) -> Problem | None:
+        """A problem if a joint move from ``q0`` to ``q`` breaks a limit."""
+        lim = self.limits
+        qa = np.asarray(q, dtype=float).reshape(-1)
+        if qa.shape != (6,):
+            return LimitKind.JOINTS, f"a joint target needs 6 angles (got {qa.size})"
+        if not np.all(np.isfinite(qa)):
+            return LimitKind.NONFINITE, f"joint target {tuple(qa)} is not finite"
+        bad = np.nonzero(np.abs(qa) > JOINT_LIMIT)[0]
+        if bad.size:
+            j = int(bad[0])
+            return (
+                LimitKind.JOINTS,
+                f"joint {j + 1} target {qa[j]:.3f} rad is outside +-{JOINT_LIMIT:.3f} rad",
+            )
+        problem = _check_rate(speed, lim.max_joint_speed, "joint speed", "rad/s")
+        problem = problem or _check_rate(
+            accel, lim.max_joint_accel, "joint acceleration", "rad/s^2"
+        )
+        if problem is not None or self.tool is None or q0 is None:
+            return problem
+        Q = self.joint_path(q0, qa)
+        P = self.tcp(Q)[:, :3, 3]
+        for i, p in enumerate(P[1:], start=1):
+            what = "joint path TCP" if i < len(P) - 1 else "joint target TCP"
+            problem = lim.check_point(p, what)
+            if problem is not None and not _recovering(problem, P[0], p, lim):
+                return problem
+        cap = self.tcp_speed_cap(q0, qa, speed)
+        if cap < speed - 1e-9:
+            return (
+                LimitKind.SLOW_ZONE,
+                f"joint speed {speed:.3f} rad/s moves the TCP faster than "
+                f"{lim.slow_speed:.3f} m/s below {lim.slow_zone_z:.3f} m "
+                f"(at most {cap:.3f} rad/s there)",
+            )
+        return self._body_problem(Q, "on the joint path")
+
+    # ------------------------------------------------------------------ planning
+
+    def joint_path(self, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
+        """Samples (N, 6) of the synchronised joint move from ``q0`` to ``q1``, ends included."""
+        q0 = np.asarray(q0, dtype=float)
+        q1 = np.asarray(q1, dtype=float)
+        span = float(np.max(np.abs(q1 - q0)))
+        n = int(min(_MAX_SAMPLES, max(2, math.ceil(span / _JOINT_STEP))))
+        s = np.linspace(0.0, 1.0, n + 1)[:, None]
+        return q0 + s * (q1 - q0)
+
+    def tcp_speed_cap(self, q0: np.ndarray, q1: np.ndarray, speed: float) -> float:
+        """The largest leading-joint speed (<= ``speed``) that keeps the slow zone's TCP cap."""
+        if self.tool is None:
+            return speed
+        lim = self.limits
+        q0 = np.asarray(q0, dtype=float)
+        dq = np.asarray(q1, dtype=float) - q0
+        lead = float(np.max(np.abs(dq)))
+        if lead < 1e-9:
+            return speed
+        Q = self.joint_path(q0, q0 + dq)
+        z = self.tcp(Q)[:, 2, 3]
+        cap = speed
+        for q, zi in zip(Q, z, strict=True):
+            if zi < lim.slow_zone_z:
+                v = float(np.linalg.norm(kin.jacobian(q, self.tool)[:3] @ (dq / lead)))
+                if v * cap > lim.slow_speed:
+                    cap = lim.slow_speed / v
+        return cap
+
+    def joint_reach(self, q0: np.ndarray, q1: np.ndarray, margin: float = 0.005) -> float:
+        """How far (0..1) along the joint move ``q0 -> q1`` the body keeps its clearances.
+
+        ``margin`` (m) is kept on top of them, for the distance a stop takes.
+        """
+        if self.body is None:
+            return 1.0
+        ok = self._clear_samples(self.joint_path(q0, q1), margin)
+        if ok.all():
+            return 1.0
+        return max(0.0, (int(np.argmin(ok)) - 1) / (len(ok) - 1))
+
+    def _clear_samples(self, Q: np.ndarray, margin: float) -> np.ndarray:
+        """Per sample of ``Q``: whether the body keeps its clearances (plus ``margin``)."""
+        assert self.body is not None
+        low = self.body.lowest_z(Q)
+        ok = np.all((low >= self._floor + margin) | (low >= low[0] - 1e-6), axis=1)
+        dist = self.body.base_distance(Q)[:, self._tool_zone]
+        r = self.limits.base_radius + margin
+        return ok & np.all((dist >= r) | (dist >= dist[0] - 1e-6), axis=1)
+
+    def line_reach(self, q0: np.ndarray, target: Pose, margin: float = 0.005) -> float:
+        """How far (0..1) along the straight line to ``target`` the body keeps its clearances."""
+        if self.body is None or self.tool is None:
+            return 1.0
+        path = self.line_configs(q0, target)
+        if isinstance(path, str):
+            return 1.0  # the arm itself refuses the line, with its own reason
+        ok = self._clear_samples(path[0], margin)
+        if ok.all():
+            return 1.0
+        return max(0.0, (int(np.argmin(ok)) - 1) / (len(ok) - 1))
+
+    def lift_to_clear(self, target: Pose, q_near: np.ndarray, margin: float = 0.002) -> float:
+        """How much higher (m, 0 if none) ``target`` must be for the body to keep its clearances.
+
+        The body at the target's joint solution nearest ``q_near``; ``inf`` when
+        the target has no solution.
+        """
+        if self.body is None or self.tool_inv is None:
+            return 0.0
+        T = kin.pose_to_matrix(target.xyz, target.q)
+        q = kin.ik(T @ self.tool_inv, q_near=np.asarray(q_near, dtype=float))
+        if q is None:
+            return math.inf
+        deficit = float(np.max(self._floor + margin - self.body.lowest_z(q)[0]))
+        tcp_floor = self.limits.table_z + self.limits.tool_clearance + margin
+        return max(0.0, deficit, tcp_floor - float(target.xyz[2]))
+
+
+def _check_rate(value: float, cap: float, what: str, unit: str) -> Problem | None:
+    kind = LimitKind.ACCEL if "acceleration" in what else LimitKind.SPEED
+    if not (math.isfinite(value) and value > 0):
+        return kind, f"{what} must be a positive number of {unit} (got {value})"
+    if value > cap + 1e-12:
+        return kind, f"{what} {value:.3f} {unit} exceeds the cap {cap:.3f} {unit}"
+    return None
+
+
+def _recovering(problem: Problem, p0: np.ndarray, p1: np.ndarray, lim: SafetyLimits) -> bool:
+    """A TCP below its clearance may rise straight up out of it."""
+    return (
+        problem[0] is LimitKind.CLEARANCE
+        and p1[2] > p0[2]
+        and float(np.hypot(*(p1[:2] - p0[:2]))) < 0.01
+        and lim.check_point(np.array([p1[0], p1[1], lim.table_z + lim.tool_clearance])) is None
+    )
+
+
+class SafeArm:
+    """An :class:`~hardware.interfaces.Arm` that checks every command against an :class:`Envelope`.
+
+    ``ft`` (optional) feeds the force guard in :meth:`poll`; ``clock`` stamps the
+    violations. Pass ``envelope``, or ``limits`` (with ``tool`` and ``body`` for
+    path checks) to build one.
     """
 
     def __init__(
         self,
         arm: Arm,
-        limits: SafetyLimits,
+        limits: SafetyLimits | None = None,
         *,
+        envelope: Envelope | None = None,
         ft: ForceTorque | None = None,
         clock: Clock | None = None,
-        tcp_fk: TcpFk | None = None,
-        joint_path_samples: int = 16,
+        tool: np.ndarray | None = None,
+        body: BodyModel | None = None,
     ) -> None:
+        if envelope is None:
+            if limits is None:
+                raise ValueError("SafeArm needs limits or an envelope")
+            envelope = Envelope(limits, tool=tool, body=body)
         self.arm = arm
-        self.limits = limits
+        self.envelope = envelope
+        self.limits = envelope.limits
         self.ft = ft
         self.clock = clock
-        self.tcp_fk = tcp_fk
-        self.joint_path_samples = max(2, int(joint_path_samples))
         self.violations: list[Violation] = []
         self.commands_checked = 0
         self.commands_refused = 0
@@ -184,88 +514,31 @@ class SafeArm:
         self._current_id = self._next_id
         return self._current_id
 
-    def _refuse(self, kind: str, message: str, command: str, target: tuple[float, ...]) -> int:
+    def _refuse(
+        self, kind: LimitKind, message: str, command: str, target: tuple[float, ...]
+    ) -> int:
         self.commands_refused += 1
         self.violations.append(Violation(self._now(), kind, message, command, target))
         cid = self._new_id()
         self._inner_id = None
-        self._error = f"refused by the safety layer: {message}"
+        self._error = f"refused by the safety layer: {command}: {message}"
         return cid
+
+    def _joints_now(self) -> np.ndarray | None:
+        try:
+            return np.asarray(self.arm.joint_positions(), dtype=float)
+        except Exception:  # an arm without joint feedback: TCP checks only
+            return None
 
     # ------------------------------------------------------------------ checks
 
-    def check_linear(
-        self, start: Pose, target: Pose, speed: float, accel: float
-    ) -> tuple[str, str] | None:
-        """``(kind, message)`` if a straight-line move from ``start`` to ``target`` breaks a limit."""
-        lim = self.limits
-        if not (math.isfinite(speed) and speed > 0):
-            return "speed", f"speed must be a positive number of m/s (got {speed})"
-        if speed > lim.max_linear_speed + 1e-12:
-            return "speed", f"speed {speed:.3f} m/s exceeds the cap {lim.max_linear_speed:.3f} m/s"
-        if not (math.isfinite(accel) and accel > 0):
-            return "accel", f"acceleration must be a positive number of m/s^2 (got {accel})"
-        if accel > lim.max_linear_accel + 1e-12:
-            return (
-                "accel",
-                f"acceleration {accel:.3f} m/s^2 exceeds the cap {lim.max_linear_accel:.3f} m/s^2",
-            )
-        q = np.asarray(target.quat, dtype=float)
-        if not np.all(np.isfinite(q)) or abs(float(np.linalg.norm(q)) - 1.0) > 1e-3:
-            return "nonfinite", f"target orientation {tuple(target.quat)} is not a unit quaternion"
-        p1 = np.asarray(target.position, dtype=float)
-        p0 = np.asarray(start.position, dtype=float)
-        problem = lim.check_point(p1)
-        if problem is None:
-            return None
-        kind, _ = problem
-        # A straight vertical retreat upwards from below the clearance is always allowed.
-        if (
-            kind == "clearance"
-            and p1[2] > p0[2]
-            and float(np.hypot(*(p1[:2] - p0[:2]))) < 0.01
-            and lim.check_point(np.array([p1[0], p1[1], lim.min_z])) is None
-        ):
-            return None
-        return problem
+    def check_linear(self, start: Pose, target: Pose, speed: float, accel: float) -> Problem | None:
+        """A problem if a straight-line move from ``start`` to ``target`` breaks a limit."""
+        return self.envelope.check_linear(self._joints_now(), start, target, speed, accel)
 
-    def check_joints(self, q: np.ndarray, speed: float, accel: float) -> tuple[str, str] | None:
-        """``(kind, message)`` if a joint move to ``q`` breaks a limit."""
-        lim = self.limits
-        qa = np.asarray(q, dtype=float).reshape(-1)
-        if qa.shape != (6,):
-            return "joints", f"a joint target needs 6 angles (got {qa.size})"
-        if not np.all(np.isfinite(qa)):
-            return "nonfinite", f"joint target {tuple(qa)} is not finite"
-        bad = np.nonzero(np.abs(qa) > JOINT_LIMIT)[0]
-        if bad.size:
-            j = int(bad[0])
-            return (
-                "joints",
-                f"joint {j + 1} target {qa[j]:.3f} rad is outside +-{JOINT_LIMIT:.3f} rad",
-            )
-        if not (math.isfinite(speed) and speed > 0):
-            return "speed", f"joint speed must be a positive number of rad/s (got {speed})"
-        if speed > lim.max_joint_speed + 1e-12:
-            return (
-                "speed",
-                f"joint speed {speed:.3f} rad/s exceeds the cap {lim.max_joint_speed:.3f} rad/s",
-            )
-        if not (math.isfinite(accel) and accel > 0):
-            return "accel", f"joint acceleration must be a positive number (got {accel})"
-        if accel > lim.max_joint_accel + 1e-12:
-            return (
-                "accel",
-                f"joint acceleration {accel:.3f} rad/s^2 exceeds the cap {lim.max_joint_accel:.3f} rad/s^2",
-            )
-        if self.tcp_fk is not None:
-            q0 = np.asarray(self.arm.joint_positions(), dtype=float)
-            for s in np.linspace(0.0, 1.0, self.joint_path_samples)[1:]:
-                p = np.asarray(self.tcp_fk(q0 + s * (qa - q0)))[:3, 3]
-                problem = lim.check_point(p, "joint path TCP" if s < 1.0 else "joint target TCP")
-                if problem is not None:
-                    return problem
-        return None
+    def check_joints(self, q: np.ndarray, speed: float, accel: float) -> Problem | None:
+        """A problem if a joint move to ``q`` breaks a limit."""
+        return self.envelope.check_joints(self._joints_now(), q, speed, accel)
 
     # ------------------------------------------------------------------ Arm protocol
 
@@ -278,8 +551,11 @@ class SafeArm:
         return self.arm.joint_positions()
 
     def reachable(self, target: Pose) -> bool:
-        """Whether the wrapped arm can reach ``target`` and the target is inside the limits."""
+        """Whether the wrapped arm can reach ``target`` with the body inside the envelope."""
         if self.limits.check_point(np.asarray(target.position, dtype=float)) is not None:
+            return False
+        q = self._joints_now()
+        if q is not None and self.envelope.lift_to_clear(target, q, margin=0.0) > 0.0:
             return False
         return self.arm.reachable(target)
 
@@ -293,11 +569,11 @@ class SafeArm:
             d = np.asarray(target.position, dtype=float) - start.xyz
             f = self._last_force
             nd, nf = float(np.linalg.norm(d)), float(np.linalg.norm(f))
-            if nd < 1e-9 or nf < 1e-9 or float(np.dot(d, f)) < 0.5 * nd * nf:
+            if nd < 1e-9 or nf < 1e-9 or float(np.dot(d, f)) < 0.1 * nd * nf:
                 problem = (
-                    "force",
-                    f"the wrist force {nf:.1f} N is still above the limit; only a motion away "
-                    "from the contact (along the reaction force) is allowed",
+                    LimitKind.FORCE,
+                    f"the wrist force {nf:.1f} N is still above the limit; only a motion out "
+                    "of the contact (with a part along the reaction force) is allowed",
                 )
         if problem is not None:
             return self._refuse(problem[0], problem[1], "move_linear", tgt)
@@ -313,7 +589,10 @@ class SafeArm:
         qa = tuple(float(v) for v in np.asarray(q, dtype=float).reshape(-1))
         problem = self.check_joints(np.asarray(q, dtype=float), speed, accel)
         if problem is None and self.force_latched:
-            problem = ("force", "the wrist force is still above the limit; joint moves are refused")
+            problem = (
+                LimitKind.FORCE,
+                "the wrist force is still above the limit; joint moves are refused",
+            )
         if problem is not None:
             return self._refuse(problem[0], problem[1], "move_joints", qa)
         inner = self.arm.move_joints(np.asarray(q, dtype=float), speed, accel)
@@ -359,7 +638,9 @@ class SafeArm:
             self.force_latched = True
             moving = self._inner_id is not None and self.arm.motion().moving
             msg = f"wrist force {mag:.1f} N above the limit {lim:.1f} N: arm stopped"
-            self.violations.append(Violation(self._now(), "force", msg, "force_guard", tuple(f)))
+            self.violations.append(
+                Violation(self._now(), LimitKind.FORCE, msg, "force_guard", tuple(f))
+            )
             if moving:
                 self._error = f"stopped by the safety layer: {msg}"
             self.arm.stop(self.limits.stop_decel)

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import time
-
 import py_trees
 import pytest
 from py_trees.common import Status
@@ -16,16 +14,13 @@ from bt_blind.runner import Runner
 from hardware.clock import SimClock
 
 
-def test_a_10_s_timeout_expires_at_10_s_of_rig_time_in_a_fraction_of_wall_time(null_rig):
+def test_a_10_s_timeout_expires_at_10_s_of_rig_time(null_rig):
     tree = load_tree_text("root:\n  timeout: {duration: 10.0, child: {behaviour: Running}}\n")
-    t0 = time.perf_counter()
     result = Runner(tree, null_rig, rate_hz=50, max_time=60).run()
-    wall = time.perf_counter() - t0
     assert result.status == "FAILURE"
     # entered on the first tick (t = 0.02 s), expired exactly 10 s of rig time later
     assert result.rig_time_s == pytest.approx(10.02, abs=1e-9)
     assert result.ticks == 501
-    assert wall < 1.0  # 10 s of rig time in well under a tenth of it
     assert tree.root.feedback_message == "timed out after 10 s of rig time"
     assert tree.root.decorated.status == Status.INVALID  # the child was stopped
     assert [(e.kind, e.node, e.message) for e in result.events] == [

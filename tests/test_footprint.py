@@ -12,7 +12,9 @@ from hardware.footprint import (
     footprint_from_pose,
     pad_box_corners,
     project_box,
+    project_boxes,
 )
+from hardware.interfaces import rotation_matrix
 
 
 def _T(R: np.ndarray, p: tuple[float, float, float]) -> np.ndarray:
@@ -75,3 +77,25 @@ def test_invalid_input() -> None:
         pad_box_corners(np.eye(3), (0.1, 0.1), 0.02)
     with pytest.raises(ValueError):
         pad_box_corners(np.eye(4), (0.0, 0.1), 0.02)
+
+
+def test_all_pads_at_once_equal_one_at_a_time() -> None:
+    rng = np.random.default_rng(4)
+    Ts, halves = [], []
+    for _ in range(50):
+        q = rng.normal(size=4)
+        q /= np.linalg.norm(q)
+        T = np.eye(4)
+        T[:3, :3] = rotation_matrix(q)
+        T[:3, 3] = rng.uniform(-1, 1, 3)
+        Ts.append(T)
+        halves.append(rng.uniform(0.01, 0.3, 3))
+    T_vertical = np.eye(4)
+    T_vertical[:3, :3] = rotation_matrix(np.array([0.0, np.sin(np.pi / 4), 0.0, np.cos(np.pi / 4)]))
+    Ts.append(T_vertical)  # long axis straight down: the width axis is used
+    halves.append(np.array([0.2, 0.06, 0.01]))
+    rects, low, high = project_boxes(np.stack(Ts), np.stack(halves))
+    for T, h, rect, lo, hi in zip(Ts, halves, rects, low, high, strict=True):
+        fp = footprint_from_matrix("p", T, (2 * h[0], 2 * h[1]), 2 * h[2])
+        assert np.allclose(rect, fp.corners) and lo == pytest.approx(fp.min_z)
+        assert hi == pytest.approx(fp.max_z)

@@ -23,13 +23,30 @@ from bt_blind.runner import Runner
 sim = pytest.importorskip("hardware.sim")
 
 
-def _run(scene, max_time: float = 400.0):
+class _TruthAtFits:
+    """Where the objects really were when each outline was fitted (ground truth, for tests)."""
+
+    def __init__(self, rig) -> None:
+        self.rig = rig
+        self.at_fit: list[list[tuple[float, float]]] = []
+
+    def on_event(self, runner, event) -> None:
+        if event.kind == "info" and "shape" in event.data:
+            self.at_fit.append([o["position"][:2] for o in self.rig.object_poses()])
+
+
+def _run(scene, max_time: float = 400.0, truth: list | None = None):
     rig = sim.SimRig(scene)
+    observer = _TruthAtFits(rig)
     try:
-        result = Runner(load_tree("clear_table_plus"), rig, max_time=max_time).run()
+        result = Runner(
+            load_tree("clear_table_plus"), rig, max_time=max_time, observers=[observer]
+        ).run()
         info = rig.info()
     finally:
         rig.close()
+    if truth is not None:
+        truth.extend(observer.at_fit)
     return result, info
 
 
@@ -44,12 +61,15 @@ def _fits(result) -> list[dict]:
 
 
 def test_default_scene_is_cleared_with_a_fitted_outline() -> None:
-    res, info = _run(sim.Scene.default())
+    truth: list = []
+    res, info = _run(sim.Scene.default(), truth=truth)
     assert res.status == "SUCCESS", _describe(res)
     assert info["objects_in_bin"] == 1, _describe(res)
     fit = _fits(res)[0]
-    # The can (d 10.2 cm) at (0, 0.6): centre within 1.5 cm, size within 1.5 cm.
-    assert math.dist(fit["center"], (0.0, 0.6)) < 0.015, fit
+    # The can (d 10.2 cm), placed at (0, 0.6): the fit's centre within 1.5 cm of where the
+    # can stood when it was fitted (the probes may have pushed it), size within 1.5 cm.
+    assert math.dist(fit["center"], truth[0][0]) < 0.015, (fit, truth[0])
+    assert math.dist(truth[0][0], (0.0, 0.6)) < 0.03, truth[0]
     assert abs(fit["length"] - 0.102) < 0.015 and abs(fit["width"] - 0.102) < 0.02, fit
     assert res.rig_time_s < 197.0, _describe(res)
     grasp = [e for e in res.events if e.kind == "grasp_result" and e.data.get("success")]
@@ -168,20 +188,37 @@ def test_a_bottle_knocked_over_is_grasped_from_above() -> None:
 
 
 def test_jaws_closing_on_nothing_at_grasp_height_bring_the_grasps_from_above() -> None:
-    # The block is binned first; a search line then tips the mustard over. Its outline
-    # (12.9 x 8.8 cm) is too short to count as lying, the first lateral grasp closes on
-    # nothing above it, and the grasps from above come next.
+    # A bottle tipped by a probe after its outline was fitted lies lower than the jaws of the
+    # lateral grasp: they close on nothing, and the grasps from above come next. The test
+    # lays the standing mustard down itself as the outline is fitted (ground truth moved by
+    # the test, as a probe would), so the rule is exercised whatever the physics of a graze.
     scene = dataclasses.replace(
-        sim.Scene.default(),
-        objects=[
-            sim.ObjectSpec("block", (0.25, 0.75), 0.0),
-            sim.ObjectSpec("mustard", (-0.2, 0.55), 0.0),
-        ],
-        seed=782541189,
+        sim.Scene.default(), objects=[sim.ObjectSpec("mustard", (0.0, 0.6), 0.0)]
     )
-    res, info = _run(scene)
-    assert info["objects_in_bin"] == 2, _describe(res)
+    rig = sim.SimRig(scene)
+
+    class LayDownAtFit:
+        done = False
+
+        def on_event(self, runner, event) -> None:
+            if not self.done and event.kind == "info" and "shape" in event.data:
+                self.done = True
+                c = event.data["shape"]["center"]
+                s = math.sin(math.pi / 4)  # on its broad side: 5.3 cm high
+                body = rig._objects[0][1]
+                rig._p.resetBasePositionAndOrientation(
+                    body, (c[0], c[1], 0.03), (s, 0.0, 0.0, s), physicsClientId=rig._client
+                )
+
+    try:
+        res = Runner(
+            load_tree("clear_table_plus"), rig, max_time=200, observers=[LayDownAtFit()]
+        ).run()
+    finally:
+        rig.close()
     notes = [e for e in res.events if "closed on nothing at grasp height" in e.message]
     assert notes, _describe(res)
-    grasped = [e for e in res.events if e.kind == "grasp_result" and e.data.get("success")]
-    assert any("(top" in e.message and e.t > notes[0].t for e in grasped), _describe(res)
+    empty = [e for e in res.events if e.kind == "grasp_result" and e.t <= notes[0].t]
+    assert empty and empty[-1].message.startswith("empty grasp"), _describe(res)
+    after = [e for e in res.events if e.kind == "grasp_attempt" and e.t > notes[0].t]
+    assert after and "top" in after[0].message, _describe(res)

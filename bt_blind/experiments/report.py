@@ -569,6 +569,23 @@ def _summary_rows(by: dict[str, list[dict]]) -> list[list[str]]:
     return out
 
 
+def _safety_cell(rows: Sequence[dict]) -> str:
+    """Commands the safety envelope refused (in how many runs) and its force stops."""
+    known = [r["safety"] for r in rows if isinstance(r.get("safety"), dict)]
+    if not known:
+        return "not recorded"
+    off = sum(1 for s in known if not s.get("enabled", True))
+    refused = sum(int(s.get("commands_refused") or 0) for s in known)
+    runs = sum(1 for s in known if s.get("commands_refused"))
+    stops = sum(int(s.get("force_stops") or 0) for s in known)
+    cell = f"{refused} ({runs}) / {stops}"
+    if off:
+        cell += f", **{off} run(s) without the envelope**"
+    if len(known) < len(rows):
+        cell += f", {len(rows) - len(known)} not recorded"
+    return cell
+
+
 def write_report(directory: str | Path) -> Path:
     """Write DIR/report.md and the PNG figures for whatever campaigns DIR holds; returns the path."""
     d = Path(directory)
@@ -593,11 +610,23 @@ def write_report(directory: str | Path) -> Path:
                 str(m.get("seed", "–")),
                 ", ".join(sorted({r.get("tree", "?") for r in rows})),
                 ", ".join(f"{s} {c}" for s, c in sorted(status.items(), key=lambda x: str(x[0]))),
+                _safety_cell(rows),
                 str(meta["errors"].get(camp, 0)),
             ]
         )
     parts.append(
-        _table(["campaign", "runs", "seed", "trees", "status", "errored (to retry)"], camp_rows)
+        _table(
+            [
+                "campaign",
+                "runs",
+                "seed",
+                "trees",
+                "status",
+                "safety: refused (runs) / force stops",
+                "errored (to retry)",
+            ],
+            camp_rows,
+        )
         + "\n"
     )
     if meta["ignored"]:

@@ -137,6 +137,22 @@ def _per_object(spec: RunSpec, info: dict[str, Any]) -> list[dict[str, Any]]:
     return [{**p, "in_bin": in_bin[i]} for i, p in enumerate(placements)]
 
 
+def _safety_of(info: dict[str, Any]) -> dict[str, Any] | None:
+    """The safety layer's account of a run, short: counts, stops and the first refusal."""
+    s = info.get("safety")
+    if not isinstance(s, dict):
+        return None
+    violations = s.get("violations") or []
+    refusals = [v for v in violations if v.get("command") != "force_guard"]
+    return {
+        "enabled": bool(s.get("enabled", True)),
+        "commands_checked": s.get("commands_checked", 0),
+        "commands_refused": s.get("commands_refused", 0),
+        "force_stops": sum(1 for v in violations if v.get("command") == "force_guard"),
+        "first_refusal": refusals[0].get("message") if refusals else None,
+    }
+
+
 def summarise(spec: RunSpec, run: Any, info: dict[str, Any], wall_s: float) -> dict[str, Any]:
     """The result line of a finished run (``run`` is the runner's RunResult)."""
     events = list(getattr(run, "events", []) or [])
@@ -179,6 +195,7 @@ def summarise(spec: RunSpec, run: Any, info: dict[str, Any], wall_s: float) -> d
         "rig_time_s": round(float(run.rig_time_s), 3),
         "ticks": int(run.ticks),
         "wall_time_s": round(wall_s, 3),
+        "safety": _safety_of(info),
         "grasp_attempts": kinds.get("grasp_attempt", 0),
         "grasps_succeeded": sum(1 for e in grasp_results if e.data.get("success")) or 0,
         "events": dict(sorted(kinds.items())),

@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
+from hardware.body import FINGER_HALF, FINGER_Z, GRIPPER_BODY_HALF, GRIPPER_BODY_Z
 from hardware.interfaces import GraspState
 
 __all__ = [
@@ -44,10 +45,8 @@ __all__ = [
     "FINGER_MASS",
 ]
 
-BODY_HALF = (0.035, 0.055, 0.065)
-BODY_Z = 0.065
-FINGER_HALF = (0.03, 0.015, 0.05)
-FINGER_Z = 0.18
+BODY_HALF = GRIPPER_BODY_HALF
+BODY_Z = GRIPPER_BODY_Z
 # The bridge spans y in [finger outer face - 0.075, finger outer face] of the finger frame.
 BRIDGE_HALF = (0.03, 0.0375, 0.01)
 BRIDGE_Z = 0.125

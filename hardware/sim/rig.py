@@ -27,8 +27,10 @@ from typing import Any
 
 import numpy as np
 
+from hardware.body import BodyModel
 from hardware.clock import SimClock
 from hardware.interfaces import RigFault, Workspace
+from hardware.safety import Envelope, SafeArm, SafetyLimits, tool_matrix
 from hardware.sim import gripper as G
 from hardware.sim.arena import BASKET, TABLE, build_arena
 from hardware.sim.ft import SimForceTorque
@@ -36,9 +38,17 @@ from hardware.sim.gripper import SimGripper
 from hardware.sim.objects import OBJECT_TYPES, spawn_object
 from hardware.sim.robot import FINGER_JOINTS, TOOL_LINK, SimArm, build_robot
 from hardware.sim.scene import Scene
-from hardware.sim.skin import PAD_LINKS, SimSkin
+from hardware.sim.skin import PAD_LINKS, PADS, SimSkin
 
-__all__ = ["SimRig", "HOME_Q", "STRETCHED_UP_Q", "STRETCHED_DOWN_Q", "stretched_q", "SIM_WORKSPACE"]
+__all__ = [
+    "SimRig",
+    "HOME_Q",
+    "STRETCHED_UP_Q",
+    "STRETCHED_DOWN_Q",
+    "stretched_q",
+    "SIM_WORKSPACE",
+    "sim_envelope",
+]
 
 #: Home: elbow up, tool pointing down above the table in front of the robot.
 HOME_Q = (-math.pi / 2, -1.9, 1.9, -1.571, -1.571, 0.0)
@@ -103,6 +113,15 @@ SIM_WORKSPACE = Workspace(
 )
 
 
+def sim_envelope(limits: SafetyLimits) -> Envelope:
+    """The safety envelope of the simulated arm: ``limits`` over its own body, pads and gripper."""
+    return Envelope(
+        limits,
+        tool=tool_matrix(G.TCP_OFFSET),
+        body=BodyModel(PADS, tcp_offset=G.TCP_OFFSET, max_width=G.MAX_WIDTH),
+    )
+
+
 def _has_display() -> bool:
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
@@ -113,14 +132,30 @@ class SimRig:
     ``scene`` defaults to :meth:`Scene.default` (the can at (0, 0.6)); ``gui``
     opens the PyBullet window (then ``realtime`` paces the run to that many
     times real time, None for as fast as possible).
+
+    The arm sits behind the safety layer, as the real one does: ``arm`` is a
+    :class:`~hardware.safety.SafeArm` over the simulated arm (``raw_arm``) with
+    ``limits`` (default: the shipped real-robot config's) on the simulated
+    body, or with an explicit ``envelope``. ``limits=None`` and no envelope
+    runs without one (research only: ``bt-blind run --no-safety``).
     """
 
     name = "sim"
 
     def __init__(
-        self, scene: Scene | None = None, gui: bool = False, realtime: float | None = 1.0
+        self,
+        scene: Scene | None = None,
+        gui: bool = False,
+        realtime: float | None = 1.0,
+        *,
+        limits: SafetyLimits | None = SafetyLimits(),  # noqa: B008 - frozen, shared safely
+        envelope: Envelope | None = None,
     ) -> None:
         import pybullet as p
+
+        if envelope is None and limits is not None:
+            envelope = sim_envelope(limits)
+        self.envelope: Envelope | None = envelope
 
         self._p = p
         self.gui = bool(gui)
@@ -199,7 +234,7 @@ class SimRig:
         self._fine = False
         self._skin_n = 0
         self._ft_n = 0
-        self.arm = SimArm(p, c, self.robot, self.clock.now)
+        self.raw_arm = SimArm(p, c, self.robot, self.clock.now)
         self.skin = SimSkin(
             {name: self.robot.link_index[name] for name in PAD_LINKS},
             self._link_matrix,
@@ -217,6 +252,11 @@ class SimRig:
             scene.noise,
             scene.faults,
         )
+        self.arm: SimArm | SafeArm = (
+            self.raw_arm
+            if self.envelope is None
+            else SafeArm(self.raw_arm, envelope=self.envelope, ft=self.ft, clock=self.clock)
+        )
         self.gripper = SimGripper(p, c, body, FINGER_JOINTS, self.clock.now)
         self.gripper.set_static_bodies(set(self._arena.values()))
         self._skin_period = 1.0 / float(rates["skin_hz"])
@@ -228,7 +268,7 @@ class SimRig:
         # settle: let the objects come to rest on the table before time starts
         for _ in range(int(0.25 * self._hz)):
             p.stepSimulation(physicsClientId=c)
-        self.arm.reset()
+        self.raw_arm.reset()
 
     def _set_solver(self, fine: bool) -> None:
         """More solver iterations while the fingers touch an object (a grasp needs them to
@@ -266,7 +306,7 @@ class SimRig:
         target = math.floor(self._time_ns * 1e-9 * self._hz + 1e-6)
         p, c, body = self._p, self._client, self.robot.body
         h = self._h
-        arm, skin, ft, grip = self.arm, self.skin, self.ft, self.gripper
+        arm, skin, ft, grip = self.raw_arm, self.skin, self.ft, self.gripper
         steps, had = self._steps, self._had_contacts
         skin_n, ft_n = self._skin_n, self._ft_n
         try:
@@ -300,6 +340,9 @@ class SimRig:
             raise RigFault(f"physics error: {exc}") from exc
         self._steps, self._had_contacts = steps, had
         self._skin_n, self._ft_n = skin_n, ft_n
+        skin.moved()
+        if self.arm is not self.raw_arm:
+            self.arm.poll()  # the safety layer's wrist-force stop
         if self.realtime:
             self._pace()
 
@@ -318,7 +361,7 @@ class SimRig:
         """Hold the arm where it is and the jaws where they are. Never raises."""
         try:
             if not self._closed:
-                self.arm.safe_stop()
+                self.raw_arm.safe_stop()
                 self.gripper.stop()
         except Exception:  # noqa: BLE001 - a safe stop must never raise
             pass
@@ -357,7 +400,8 @@ class SimRig:
             self._p.resetJointState(
                 self.robot.body, k, float(qa[k]), 0.0, physicsClientId=self._client
             )
-        self.arm.reset()
+        self.raw_arm.reset()
+        self.skin.moved()
 
     def add_box(
         self,
@@ -397,6 +441,12 @@ class SimRig:
             )
         return out
 
+    def safety_summary(self) -> dict[str, Any]:
+        """The safety layer's counts and violations this run (``enabled`` False without one)."""
+        if isinstance(self.arm, SafeArm):
+            return {"enabled": True, **self.arm.summary()}
+        return {"enabled": False, "commands_checked": 0, "commands_refused": 0, "violations": []}
+
     def info(self) -> dict[str, Any]:
         """Facts for results: object counts (in the basket, from the physics), scene, seed, timing."""
         poses = self.object_poses()
@@ -417,6 +467,7 @@ class SimRig:
             ],
             "physics_hz": self._hz,
             "substeps": self._steps,
+            "safety": self.safety_summary(),
             "gripper": {
                 "max_width": G.MAX_WIDTH,
                 "tcp_offset": G.TCP_OFFSET,

@@ -39,6 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hardware import kinematics as kin
+from hardware.body import LINK_SHAPES, LINKS, Shape, ShapeKind
 from hardware.interfaces import MotionState, Pose
 from hardware.sim import gripper as G
 from hardware.sim.skin import PADS, pad_matrix
@@ -54,7 +55,7 @@ __all__ = [
     "SimArm",
 ]
 
-ARM_LINKS = ("shoulder", "upper_arm", "forearm", "wrist1", "wrist2", "wrist3")
+ARM_LINKS = LINKS
 TOOL_LINK = 6
 FINGER_JOINTS = (7, 8)
 JOINT_TORQUES = (330.0, 330.0, 150.0, 56.0, 56.0, 56.0)
@@ -86,14 +87,6 @@ SETTLE_TOL = 0.02
 SETTLE_TIMEOUT = 0.5
 
 
-@dataclass(frozen=True)
-class _Shape:
-    kind: str  # box | cylinder | capsule
-    dims: tuple[float, ...]  # box half extents; cylinder/capsule (radius, length)
-    pos: tuple[float, float, float]
-    axis: str = "z"  # cylinder/capsule axis in the link frame
-
-
 _RY90 = (0.0, math.sin(math.pi / 4), 0.0, math.cos(math.pi / 4))  # z -> x
 _RX90 = (math.sin(math.pi / 4), 0.0, 0.0, math.cos(math.pi / 4))  # z -> -y
 
@@ -103,25 +96,6 @@ def _axis_quat(axis: str) -> tuple[float, float, float, float]:
 
 
 A2, A3, D1, D4, D5, D6 = kin.A2, kin.A3, kin.D1, kin.D4, kin.D5, kin.D6
-
-#: Structural shapes per pybullet link (the pads are added from hardware.sim.skin).
-LINK_SHAPES: dict[str, tuple[_Shape, ...]] = {
-    "shoulder": (
-        _Shape("cylinder", (0.075, 0.13), (0.0, 0.0, 0.155)),
-        _Shape("cylinder", (0.075, 0.20), (0.0, -0.07, D1), "y"),
-    ),
-    "upper_arm": (
-        _Shape("capsule", (0.062, abs(A2)), (A2 / 2.0, 0.0, 0.176), "x"),
-        _Shape("cylinder", (0.07, 0.15), (A2, 0.0, 0.175)),
-    ),
-    "forearm": (
-        _Shape("cylinder", (0.06, 0.12), (0.0, 0.0, 0.04)),
-        _Shape("capsule", (0.052, abs(A3) - 0.06), (A3 / 2.0, 0.0, 0.039), "x"),
-    ),
-    "wrist1": (_Shape("cylinder", (0.06, 0.26), (0.0, 0.0, 0.105)),),
-    "wrist2": (_Shape("cylinder", (0.06, 0.22), (0.0, 0.0, 0.06)),),
-    "wrist3": (_Shape("cylinder", (0.045, 0.15), (0.0, 0.0, 0.04)),),
-}
 
 #: Centre of mass per arm link in its frame (approximate, mid-link / housing centre).
 LINK_COM = {
@@ -164,21 +138,23 @@ class RobotModel:
     link_index: dict[str, int]
 
 
-def _shape_arrays(p, shapes: list[_Shape]) -> dict:
+def _shape_arrays(p, shapes: list[Shape]) -> dict:
     kinds, radii, half, lengths, pos, orn = [], [], [], [], [], []
     for s in shapes:
-        if s.kind == "box":
+        if s.kind is ShapeKind.BOX:
             kinds.append(p.GEOM_BOX)
             half.append(list(s.dims))
             radii.append(0.0)
             lengths.append(0.0)
         else:
-            kinds.append(p.GEOM_CYLINDER if s.kind == "cylinder" else p.GEOM_CAPSULE)
+            kinds.append(p.GEOM_CYLINDER if s.kind is ShapeKind.CYLINDER else p.GEOM_CAPSULE)
             half.append([0.0, 0.0, 0.0])
             radii.append(s.dims[0])
             lengths.append(s.dims[1])
         pos.append(list(s.pos))
-        orn.append(list(_axis_quat(s.axis)) if s.kind != "box" else [0.0, 0.0, 0.0, 1.0])
+        orn.append(
+            list(_axis_quat(s.axis)) if s.kind is not ShapeKind.BOX else [0.0, 0.0, 0.0, 1.0]
+        )
     return {
         "kinds": kinds,
         "radii": radii,
@@ -192,7 +168,7 @@ def _shape_arrays(p, shapes: list[_Shape]) -> dict:
 def _compound(
     p,
     client: int,
-    shapes: list[_Shape],
+    shapes: list[Shape],
     extra_boxes: list[tuple],
     visual: bool,
     rgba_pad=(0.95, 0.95, 0.95, 1.0),
@@ -262,7 +238,7 @@ def build_robot(p, client: int, q0: np.ndarray, *, visual: bool = False) -> Robo
         jtypes.append(p.JOINT_REVOLUTE)
         axes.append((0.0, 0.0, 1.0))
     # gripper body, fixed at the flange
-    body_shape = [_Shape("box", G.BODY_HALF, (0.0, 0.0, G.BODY_Z))]
+    body_shape = [Shape(ShapeKind.BOX, G.BODY_HALF, (0.0, 0.0, G.BODY_Z))]
     col, vis = _compound(p, client, body_shape, [], visual, rgba=(0.2, 0.2, 0.22, 1.0))
     masses.append(G.BODY_MASS)
     cols.append(col)

@@ -30,7 +30,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from hardware.footprint import footprint_from_matrix
+from hardware.footprint import project_boxes
 from hardware.interfaces import Footprint, PadGeometry, PadReading
 from hardware.touch import TouchArray, TouchParams
 
@@ -156,6 +156,8 @@ class SimSkin:
         clock: Callable[[], float],
     ) -> None:
         self._link_pose = link_pose
+        self._footprints: list[Footprint] | None = None
+        self._box_half = np.array([(p.size[0] / 2, p.size[1] / 2, p.thickness / 2) for p in PADS])
         self._now = clock
         self._rng = rng
         self._pads = PADS
@@ -284,9 +286,30 @@ class SimSkin:
         i = self._index.get(pad)
         if i is None:
             raise KeyError(f"unknown pad {pad!r}; pads: {', '.join(PAD_NAMES)}")
-        T = self._link_pose(int(self._pad_link[i])) @ self._T_local[i]
-        p = self._pads[i]
-        return footprint_from_matrix(p.name, T, p.size, p.thickness)
+        if self._footprints is None:
+            self._footprints = self._all_footprints()
+        return self._footprints[i]
+
+    def _all_footprints(self) -> list[Footprint]:
+        """Every pad's footprint at the current pose, in one pass (link poses read once each)."""
+        links = {int(k): self._link_pose(int(k)) for k in set(self._pad_link.tolist())}
+        T = np.stack(
+            [links[int(k)] @ L for k, L in zip(self._pad_link, self._T_local, strict=True)]
+        )
+        rect, low, high = project_boxes(T, self._box_half)
+        return [
+            Footprint(
+                pad=p.name,
+                corners=tuple((float(x), float(y)) for x, y in r),
+                min_z=float(lo),
+                max_z=float(hi),
+            )
+            for p, r, lo, hi in zip(self._pads, rect, low, high, strict=True)
+        ]
+
+    def moved(self) -> None:
+        """The arm moved (the rig steps physics): footprints are computed afresh when asked."""
+        self._footprints = None
 
     def reset_detector(self) -> None:
         """Restart every pad's baseline (after a contact was handled)."""

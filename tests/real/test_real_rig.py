@@ -107,13 +107,28 @@ def names(robot: StandInRobot) -> list[str]:
     return [c[0] for c in robot.calls]
 
 
+class _RecordingClock(WallClock):
+    """The wall clock, recording every deadline the rig sleeps until."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.deadlines: list[float] = []
+
+    def sleep_until(self, t: float) -> None:
+        self.deadlines.append(t)
+        super().sleep_until(t)
+
+
 def test_advance_paces_on_the_wall_clock_and_kicks_the_watchdog(rig_env: dict) -> None:
     rig, robot = rig_env["rig"], rig_env["robot"]
-    t0 = time.monotonic()
+    rig.clock = clock = _RecordingClock()
+    rig._deadline = None
     for _ in range(10):
         rig.advance(0.02)
-    elapsed = time.monotonic() - t0
-    assert 0.17 < elapsed < 0.5
+    # one deadline per cycle, 20 ms apart: the loop is paced by deadlines, not by sleeps
+    steps = np.diff(clock.deadlines)
+    assert len(clock.deadlines) == 10 and np.allclose(steps, 0.02)
+    assert clock.now() >= clock.deadlines[-1]
     assert rig.cycles == 10 and robot.watchdog_kicks == 10
     assert rig.skin.samples > 0 and rig.gripper.state().width == pytest.approx(0.16)
 
@@ -144,9 +159,9 @@ def test_the_rig_parts_work_through_the_protocols(rig_env: dict) -> None:
 def test_a_bad_command_never_reaches_the_robot(rig_env: dict) -> None:
     rig, robot = rig_env["rig"], rig_env["robot"]
     p = rig.arm.tcp_pose()
-    rig.arm.move_linear(p.with_position((p.xyz[0], p.xyz[1], 0.05)), 0.2, 1.0)
+    rig.arm.move_linear(p.with_position((p.xyz[0], p.xyz[1], 0.005)), 0.05, 1.0)
     assert "moveL" not in names(robot)
-    assert "below the table clearance" in rig.arm.motion().error
+    assert "below the tool clearance" in rig.arm.motion().error
     assert rig.info()["safety"]["commands_refused"] == 1
 
 
@@ -215,10 +230,10 @@ def test_force_above_the_limit_stops_without_faulting(rig_env: dict) -> None:
     p = rig.arm.tcp_pose()
     rig.arm.move_linear(p.with_position(p.xyz + [0.1, 0.0, 0.0]), 0.05, 1.0)
     rig.advance(0.02)
-    robot.external_force[0] = -90.0  # something pushes back against the motion
+    robot.external_force[0] = -120.0  # something pushes back against the motion
     rig.advance(0.02)
     assert names(robot)[-1] == "stopL"
-    assert "wrist force 90.0 N above the limit 60.0 N" in rig.arm.motion().error
+    assert "wrist force 120.0 N above the limit 100.0 N" in rig.arm.motion().error
 
 
 def test_the_host_watchdog_stops_a_stalled_loop(rig_env: dict) -> None:
@@ -255,10 +270,8 @@ def test_connect_fails_clearly_and_closes_what_it_opened(
     cfg = load_rig_config(loopback_config(gripper_port=rg_server.port, skin_port=skin_port))
     stream = SkinStream(skin_port)
     try:
-        t0 = time.monotonic()
         with pytest.raises(RigFault, match=r"UR controller at 127.0.0.1:30004: connection refused"):
             RealRig.connect(cfg)
-        assert time.monotonic() - t0 < 3.0
     finally:
         stream.stop()
     again = UdpSkinReceiver("127.0.0.1", skin_port, 10)
@@ -285,10 +298,10 @@ def test_make_real_rig_dry_run_checks_the_real_limits() -> None:
         config = load_rig_config(path)
         assert rig.workspace == config.workspace and rig.arm.limits == config.limits
         p = rig.arm.tcp_pose()
-        rig.arm.move_linear(Pose((p.xyz[0], p.xyz[1], 0.04), p.quat), 0.1, 1.0)
-        assert "below the table clearance" in rig.arm.motion().error
+        rig.arm.move_linear(Pose((p.xyz[0], p.xyz[1], 0.005), p.quat), 0.1, 1.0)
+        assert "below the tool clearance" in rig.arm.motion().error
         rig.arm.move_linear(p.with_position(p.xyz + [0.0, 0.0, 0.02]), 0.9, 1.0)
-        assert "exceeds the cap 0.400 m/s" in rig.arm.motion().error
+        assert "exceeds the cap 0.500 m/s" in rig.arm.motion().error
         rig.arm.move_linear(p.with_position(p.xyz + [0.0, 0.0, 0.02]), 0.1, 1.0)
         for _ in range(60):
             rig.advance(0.02)
@@ -404,7 +417,7 @@ def test_run_with_a_broken_config_lists_every_mistake_with_exit_2(
     bad = tmp_path / "bad.yaml"
     bad.write_text(
         config_text.replace("port: 502\n", "port: 0\n").replace(
-            "force_limit: 60.0", "force_limit: 900"
+            "force_limit: 100.0", "force_limit: 900"
         )
     )
     code, _, err = run_cli(

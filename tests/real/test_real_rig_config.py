@@ -18,9 +18,18 @@ def test_the_example_config_loads() -> None:
     c = load_rig_config(EXAMPLE_CONFIG)
     assert c.robot.ip == "192.168.1.10" and c.gripper.unit == 65 and c.gripper.model == "rg6"
     assert c.skin.transport == "udp" and len(c.skin.pads) == 10 and c.skin.rate_hz == 30
-    assert c.limits.clearance == pytest.approx(0.10) and c.limits.table_z == c.workspace.table_z
+    assert c.limits.table_z == c.workspace.table_z
     assert c.workspace.basket_xy == (0.69, 0.30) and len(c.workspace.home_q) == 6
-    assert c.workspace.safety_clearance == c.limits.clearance
+    # the paper's 10 cm is the floor of the whole-body descent, not a TCP clearance
+    assert c.workspace.safety_clearance == pytest.approx(0.10)
+    assert c.limits.tool_clearance < c.limits.arm_clearance < c.workspace.safety_clearance
+
+
+def test_the_default_limits_are_the_shipped_config() -> None:
+    # The simulation runs behind the shipped config's envelope when no config is given.
+    from hardware.safety import SafetyLimits
+
+    assert load_rig_config(EXAMPLE_CONFIG).limits == SafetyLimits()
 
 
 def test_the_example_pads_are_the_simulated_skin() -> None:
@@ -51,9 +60,9 @@ def line_of(text: str, needle: str) -> int:
         ("unit: 65 ", "unit: sixty-five ", "gripper.unit must be an integer (got 'sixty-five')"),
         ("ip: 192.168.1.10", "ip: 300.1.1.1", "robot.ip must be an IP address or host name"),
         (
-            "clearance: 0.10 ",
-            "clearnce: 0.10 ",
-            "unknown key 'clearnce'; did you mean 'clearance'?",
+            "arm_clearance: 0.02 ",
+            "arm_clearnce: 0.02 ",
+            "unknown key 'arm_clearnce'; did you mean 'arm_clearance'?",
         ),
         ("link: wrist2", "link: wrist_2", "unknown link 'wrist_2'; did you mean 'wrist2'?"),
         ("size: [0.40, 0.15]}", "size: [0.40]}", "size must be a list of 2 numbers (got 1 items)"),
@@ -61,16 +70,16 @@ def line_of(text: str, needle: str) -> int:
         ("max_width: 0.15 ", "max_width: 0.2 ", "gripper.max_width must be in [0.0, 0.16]"),
         ("transport: udp", "transport: can", "skin.transport must be 'udp'"),
         (
-            "x: [-0.80, 0.90]",
-            "x: [0.90, -0.80]",
-            "lower bound 0.9 must be below the upper bound -0.8",
+            "x: [-1.35, 1.35]",
+            "x: [1.35, -1.35]",
+            "lower bound 1.35 must be below the upper bound -1.35",
         ),
         (
             "xy: [0.69, 0.30]",
-            "xy: [1.65, 0.30]",
-            "basket drop point (1.650, 0.300, 0.450) is outside the workspace box",
+            "xy: [1.45, 0.30]",
+            "basket drop point (1.450, 0.300, 0.450) is outside the workspace box",
         ),
-        ("drop_z: 0.45", "drop_z: 0.05", "below the table clearance"),
+        ("drop_z: 0.45", "drop_z: 0.005", "below the tool clearance"),
         (
             "scan_x: [-0.40, 0.40]",
             "scan_x: [-0.40, 1.40]",
@@ -82,7 +91,7 @@ def line_of(text: str, needle: str) -> int:
             "workspace.home_q: the TCP at home_q",
         ),
         (
-            "force_limit: 60.0",
+            "force_limit: 100.0",
             "force_limit: true",
             "safety.force_limit must be a number (got True)",
         ),
@@ -103,7 +112,7 @@ def test_all_mistakes_come_in_one_error_in_file_order(config_text: str) -> None:
     text = (
         config_text.replace("port: 502\n", "port: 0\n")
         .replace("model: rg6", "model: x")
-        .replace("force_limit: 60.0", "force_limit: 900")
+        .replace("force_limit: 100.0", "force_limit: 900")
     )
     with pytest.raises(RigConfigError) as ei:
         parse_rig_config(text, "rig.yaml")

@@ -14,7 +14,7 @@ from hardware.sim.robot import TOOL
 
 @pytest.fixture
 def rig():
-    r = SimRig(Scene(objects=[]))
+    r = SimRig(Scene(objects=[]), limits=None)  # the simulated arm itself, no safety layer
     yield r
     r.close()
 

@@ -31,7 +31,8 @@ def _approach(rig: SimRig) -> None:
 
 @pytest.fixture(scope="module")
 def rig():
-    r = SimRig(Scene(objects=[ObjectSpec("block", BLOCK_XY)], noise={"ft": 0.2}))
+    # the physics of the gripper and sensor, behind no safety layer
+    r = SimRig(Scene(objects=[ObjectSpec("block", BLOCK_XY)], noise={"ft": 0.2}), limits=None)
     yield r
     r.close()
 

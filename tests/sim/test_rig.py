@@ -104,7 +104,8 @@ def test_objects_in_bin_is_counted_from_the_physics() -> None:
 
 def test_a_scan_that_does_not_stop_pushes_the_object_away() -> None:
     down = np.diag([1.0, -1.0, -1.0])  # tool pointing at the table
-    with SimRig(Scene(objects=[ObjectSpec("can", (0.0, 0.70))])) as rig:
+    # the physics of an unguarded push: the safety layer's slow zone would refuse it
+    with SimRig(Scene(objects=[ObjectSpec("can", (0.0, 0.70))]), limits=None) as rig:
         for xyz in [(0.0, 0.92, 0.30), (0.0, 0.92, 0.09)]:
             rig.arm.move_linear(pose_from(down, xyz), 0.3, 1.0)
             run_motion(rig)
@@ -122,7 +123,7 @@ def test_a_scan_that_does_not_stop_pushes_the_object_away() -> None:
 
 
 def test_a_blocked_arm_protective_stops() -> None:
-    with SimRig(Scene(objects=[])) as rig:
+    with SimRig(Scene(objects=[]), limits=None) as rig:  # the arm's own protective stop
         rig.set_joint_positions(STRETCHED_UP_Q)
         # a wall of static box under the forearm: the arm cannot descend through it
         col = p.createCollisionShape(
