@@ -171,7 +171,7 @@ class RealRig:
                 payload=rc.payload,
                 watchdog_hz=rc.watchdog_hz,
             )
-            ft = URForceTorque(receive, control)
+            ft = URForceTorque(receive, arm.control)  # the arm's lock on the control interface
             skin = AirskinSkin(
                 sc.pads,
                 receiver,

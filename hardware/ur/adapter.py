@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import socket
 import struct
+import threading
 from collections.abc import Sequence
 from typing import Any
 
@@ -37,7 +38,15 @@ import numpy as np
 from hardware.clock import WallClock
 from hardware.interfaces import Clock, MotionState, Pose, RigFault, Wrench
 
-__all__ = ["RTDE_PORT", "probe_rtde", "connect_ur", "URArm", "URForceTorque"]
+__all__ = [
+    "RTDE_PORT",
+    "probe_rtde",
+    "connect_ur",
+    "URArm",
+    "URForceTorque",
+    "Serialized",
+    "serialized",
+]
 
 #: The RTDE port of every UR controller (fixed; ur_rtde cannot use another).
 RTDE_PORT = 30004
@@ -137,6 +146,45 @@ def connect_ur(ip: str, *, frequency: float = 500.0, timeout: float = 3.0) -> tu
     return control, receive
 
 
+class Serialized:
+    """A ur_rtde interface whose calls take turns: one caller inside it at any time.
+
+    ur_rtde's ``RTDEControlInterface`` is not thread-safe, and the real rig
+    calls it from two threads: the control loop, and the host watchdog that
+    stops a stalled loop's arm. Every method call on the wrapped interface holds
+    its lock, so a stop from the watchdog waits for the call in progress (at
+    most one short RTDE exchange) instead of interleaving with it. If that call
+    never returns, the robot-side RTDE watchdog stops the robot.
+    """
+
+    def __init__(self, inner: Any) -> None:
+        self._inner = inner
+        self._lock = threading.RLock()
+
+    @property
+    def inner(self) -> Any:
+        """The wrapped interface."""
+        return self._inner
+
+    def __getattr__(self, name: str) -> Any:
+        attr = getattr(self._inner, name)
+        if not callable(attr):
+            return attr
+        lock = self._lock
+
+        def locked(*args: Any, **kwargs: Any) -> Any:
+            with lock:
+                return attr(*args, **kwargs)
+
+        locked.__name__ = name
+        return locked
+
+
+def serialized(interface: Any) -> Serialized:
+    """``interface`` behind its own lock, or unchanged if it already is behind one."""
+    return interface if isinstance(interface, Serialized) else Serialized(interface)
+
+
 def _call(what: str, fn: Any, *args: Any) -> Any:
     """Call a ur_rtde method, turning its RuntimeError into a RigFault."""
     try:
@@ -166,7 +214,7 @@ class URArm:
         position_tolerance: float = 0.002,
         start_timeout: float = 1.0,
     ) -> None:
-        self.control = control
+        self.control = serialized(control)
         self.receive = receive
         self.clock = clock or WallClock()
         self.tcp_offset = list(tcp_offset) if tcp_offset is not None else None
@@ -429,7 +477,8 @@ class URForceTorque:
 
     def __init__(self, receive: Any, control: Any) -> None:
         self.receive = receive
-        self.control = control
+        # pass the arm's ``control`` (already serialized): zeroFtSensor then takes its turn too
+        self.control = serialized(control)
         self._bias = np.zeros(6)
 
     def _raw(self) -> np.ndarray:

@@ -13,6 +13,7 @@ import re
 import socket
 import struct
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -341,3 +342,79 @@ def test_a_motion_that_never_starts_is_an_error(
     clock.t = 1.5
     st = arm.motion()
     assert not st.moving and st.error == "the controller did not start the motion within 1.0 s"
+
+
+# --------------------------------------------------------------------------- threads
+
+
+class RacyControl:
+    """The stand-in control interface, counting callers inside it at once (ur_rtde allows one)."""
+
+    def __init__(self, inner: StandInControl) -> None:
+        self.inner = inner
+        self.inside = 0
+        self.overlaps = 0
+        self.calls = 0
+        self._count = threading.Lock()
+
+    def __getattr__(self, name: str):
+        attr = getattr(self.inner, name)
+
+        def call(*args):
+            with self._count:
+                self.inside += 1
+                self.calls += 1
+                if self.inside > 1:
+                    self.overlaps += 1
+            try:
+                time.sleep(0.0005)  # an RTDE exchange takes time: widen the window
+                return attr(*args)
+            finally:
+                with self._count:
+                    self.inside -= 1
+
+        return call
+
+
+def _race(control, calls_from_main, stop) -> None:
+    """Main thread: ``calls_from_main`` in a loop; another thread: ``stop()`` in a loop."""
+    done = threading.Event()
+
+    def stopper() -> None:
+        while not done.is_set():
+            stop()
+
+    t = threading.Thread(target=stopper, daemon=True)
+    t.start()
+    try:
+        for _ in range(150):
+            calls_from_main()
+    finally:
+        done.set()
+        t.join(2.0)
+
+
+def test_the_race_is_real_without_a_lock() -> None:
+    # Two threads on the bare interface do end up inside it together: the detector sees it.
+    robot = StandInRobot()
+    racy = RacyControl(robot.control)
+    _race(racy, lambda: racy.getAsyncOperationProgress(), lambda: racy.stopL(2.0, False))
+    assert racy.overlaps > 0
+
+
+def test_a_stop_from_another_thread_never_races_the_control_loop() -> None:
+    # The real rig's watchdog thread stops the arm while the control loop polls and moves it.
+    robot = StandInRobot()
+    racy = RacyControl(robot.control)
+    arm = URArm(racy, robot.receive, watchdog_hz=10)
+    ft = URForceTorque(robot.receive, arm.control)
+    here = arm.tcp_pose()
+
+    def loop() -> None:
+        arm.move_linear(here.with_position(here.xyz + [0.0, 0.0, 0.01]), 0.05, 0.5)
+        arm.motion()
+        arm.kick()
+        ft.zero()
+
+    _race(racy, loop, lambda: arm.stop(3.0))
+    assert racy.calls > 600 and racy.overlaps == 0
