@@ -23,6 +23,7 @@ __all__ = [
     "Leg",
     "action_leg",
     "LegRunner",
+    "raised_clear",
     "MoveHome",
     "MoveTo",
     "MoveRelative",
@@ -99,6 +100,32 @@ def action_leg(
 ) -> Leg:
     """A leg that runs ``action`` and waits (``dwell`` seconds, then until ``until()``)."""
     return Leg(None, label=label, action=action, until=until, dwell=dwell, timeout=timeout)
+
+
+def _along(a: Pose, b: Pose, s: float) -> Pose:
+    """The pose a fraction ``s`` of the way along the straight line from ``a`` to ``b``."""
+    return Pose(
+        tuple(float(v) for v in a.xyz + s * (b.xyz - a.xyz)),
+        tuple(float(v) for v in quat_slerp(a.q, b.q, s)),
+    )
+
+
+def raised_clear(envelope: Any, pose: Pose, q_near: np.ndarray) -> tuple[Pose, float]:
+    """``pose`` raised as far as ``envelope`` needs for the body to keep its clearances, and by how much.
+
+    Unchanged (lift 0) when it is clear already, or when no raise of under 0.5 m helps.
+    """
+    lift = envelope.lift_to_clear(pose, q_near)
+    if not 0.0 < lift < 0.5:
+        return pose, 0.0
+    return pose.with_position(pose.xyz + [0.0, 0.0, lift]), lift
+
+
+def _raised_message(raised: Pose, lift: float) -> str:
+    return (
+        f"raised {1000 * lift:.0f} mm to z = {raised.xyz[2]:.3f} m: lower, the arm would break "
+        "its clearance above the table"
+    )
 
 
 class LegRunner:
@@ -180,55 +207,44 @@ class LegRunner:
         speed = min(leg.speed, lim.max_linear_speed)
         accel = min(leg.accel, lim.max_linear_accel)
         self._lowered(leg, speed, accel, "m/s", "")
-        pose = leg.pose
-        assert pose is not None
-        lift = env.lift_to_clear(pose, q_now)
-        if 0.001 < lift < 0.5:
-            raised = pose.with_position(pose.xyz + [0.0, 0.0, lift])
-            self._say(
-                f"{leg.label}: target raised {1000 * lift:.0f} mm to z = {raised.xyz[2]:.3f} m, "
-                "so the arm keeps its clearance above the table",
-                label=leg.label,
-                lift=lift,
-            )
-            pose = raised
+        assert leg.pose is not None
+        pose, lift = raised_clear(env, leg.pose, q_now)
+        if lift > 0.001:
+            self._say(f"{leg.label}: {_raised_message(pose, lift)}", label=leg.label, lift=lift)
         here = self.arm.tcp_pose()
         if leg.guard is not None:
             # A guarded leg searches up to its target: where the envelope ends the
             # line first (the tool nearing the base, say), the search ends there.
             reach = env.line_reach(q_now, pose)
             if reach < 1.0:
-                end = Pose(
-                    tuple(float(v) for v in here.xyz + reach * (pose.xyz - here.xyz)),
-                    tuple(float(v) for v in quat_slerp(here.q, pose.q, reach)),
-                )
+                pose = _along(here, pose, reach)
                 self._say(
                     f"{leg.label}: ends after {100 * reach:.0f} % of the line, at "
-                    f"{np.round(end.xyz, 3).tolist()}: further, the arm would leave the envelope",
+                    f"{np.round(pose.xyz, 3).tolist()}: further, the arm would leave the envelope",
                     label=leg.label,
                     reach=reach,
                 )
-                pose = end
-        leg = replace(leg, pose=pose, speed=speed, accel=accel)
-        z0, z1, zs = float(here.xyz[2]), float(pose.xyz[2]), lim.slow_zone_z
-        if min(z0, z1) >= zs - 1e-9 or speed <= lim.slow_speed + 1e-12:
+        return self._slow_zone(replace(leg, pose=pose, speed=speed, accel=accel), here)
+
+    def _slow_zone(self, leg: Leg, here: Pose) -> Leg:
+        """A line into the slow zone at its speed cap there: split at its edge, or slowed whole."""
+        lim = self.envelope.limits
+        assert leg.pose is not None
+        z0, z1, zs = float(here.xyz[2]), float(leg.pose.xyz[2]), lim.slow_zone_z
+        if min(z0, z1) >= zs - 1e-9 or leg.speed <= lim.slow_speed + 1e-12:
             return leg
         slow = replace(leg, speed=lim.slow_speed)
-        zs += _ZONE_MARGIN  # split a little above the zone: the arm stops within mm of a target
-        if max(z0, z1) <= zs:
+        edge = zs + _ZONE_MARGIN  # a little above the zone: the arm stops within mm of a target
+        if max(z0, z1) <= edge:
             self._say(
-                f"{leg.label}: {speed:.3g} -> {lim.slow_speed:.3g} m/s in the slow zone "
-                f"(below z = {lim.slow_zone_z:.3f} m)",
+                f"{leg.label}: {leg.speed:.3g} -> {lim.slow_speed:.3g} m/s in the slow zone "
+                f"(below z = {zs:.3f} m)",
                 label=leg.label,
             )
             return slow
-        s = (zs - z0) / (z1 - z0)
-        cross = Pose(
-            tuple(float(v) for v in here.xyz + s * (pose.xyz - here.xyz)),
-            tuple(float(v) for v in quat_slerp(here.q, pose.q, s)),
-        )
+        cross = _along(here, leg.pose, (edge - z0) / (z1 - z0))
         self._say(
-            f"{leg.label}: {lim.slow_speed:.3g} m/s below z = {lim.slow_zone_z:.3f} m (the slow zone)",
+            f"{leg.label}: {lim.slow_speed:.3g} m/s below z = {zs:.3f} m (the slow zone)",
             label=leg.label,
         )
         if z1 < z0:  # down: fast to the zone, slow inside it
@@ -358,6 +374,11 @@ class DrivesArm(BlindBehaviour):
             note=lambda message, **data: self.emit("envelope", message, **data),
         )
 
+    def setup(self, **kwargs: Any) -> None:
+        """Receive the rig; the envelope notes said so far are forgotten."""
+        super().setup(**kwargs)
+        self._envelope_said: set[tuple[str, float]] = set()
+
     def clear_of_table(self, pose: Pose, what: str = "target") -> Pose:
         """``pose`` raised as far as the safety envelope needs for the arm to keep its clearance.
 
@@ -368,20 +389,11 @@ class DrivesArm(BlindBehaviour):
         envelope = getattr(self.rig.arm, "envelope", None)
         if envelope is None:
             return pose
-        lift = envelope.lift_to_clear(pose, self.rig.arm.joint_positions())
-        if not 0.0 < lift < 0.5:
-            return pose
-        raised = pose.with_position(pose.xyz + [0.0, 0.0, lift])
-        said = self.__dict__.setdefault("_envelope_said", set())
+        raised, lift = raised_clear(envelope, pose, self.rig.arm.joint_positions())
         key = (what, round(lift, 2))
-        if key not in said:
-            said.add(key)
-            self.emit(
-                "envelope",
-                f"{what} raised {1000 * lift:.0f} mm to z = {raised.xyz[2]:.3f} m: lower, the "
-                "arm would break its clearance above the table",
-                lift=lift,
-            )
+        if lift > 0.0 and key not in self._envelope_said:
+            self._envelope_said.add(key)
+            self.emit("envelope", f"{what} {_raised_message(raised, lift)}", lift=lift)
         return raised
 
     def terminate(self, new_status: Status) -> None:

@@ -172,7 +172,7 @@ def test_a_target_the_wrist_cannot_reach_is_raised_until_it_can() -> None:
     assert _run_all(runner, clock) == "done"
     z = float(arm.sent[-1][1].xyz[2])
     assert 0.07 < z < 0.12 and safe.commands_refused == 0
-    assert any(n.startswith("approach: target raised") for n in notes)
+    assert any(n.startswith("approach: raised") for n in notes)
 
 
 def test_a_guarded_search_ends_where_the_envelope_does() -> None:
