@@ -235,8 +235,8 @@ class Envelope:
         T = kin.fk(np.atleast_2d(q))
         return T @ self.tool if self.tool is not None else T
 
-    def line_configs(self, q0: np.ndarray, target: Pose) -> tuple[np.ndarray, np.ndarray] | str:
-        """Joint configurations and TCP positions along the straight line to ``target``.
+    def line_configs(self, q0: np.ndarray, target: Pose) -> np.ndarray | str:
+        """Joint configurations (N, 6) along the straight TCP line from ``q0`` to ``target``.
 
         Solved as the controller does (nearest IK solution, sample by sample);
         a string says why the line cannot be followed.
@@ -250,17 +250,13 @@ class Envelope:
         turn = 2.0 * math.acos(min(1.0, abs(float(np.dot(quat0, quat1)))))
         n = int(min(_MAX_SAMPLES, max(2, math.ceil(max(length / _LINE_STEP, turn / _TURN_STEP)))))
         qs = [np.asarray(q0, dtype=float)]
-        ps = [p0]
-        T = np.eye(4)
         for s in np.linspace(0.0, 1.0, n + 1)[1:]:
-            p = p0 + s * (p1 - p0)
-            T = kin.pose_to_matrix(p, quat_slerp(quat0, quat1, float(s)))
+            T = kin.pose_to_matrix(p0 + s * (p1 - p0), quat_slerp(quat0, quat1, float(s)))
             q = kin.ik(T @ self.tool_inv, q_near=qs[-1])
             if q is None:
                 return f"no joint solution at {100 * s:.0f} % of the line to {_fmt(p1)}"
             qs.append(q)
-            ps.append(p)
-        return np.array(qs), np.array(ps)
+        return np.array(qs)
 
     def _body_problem(self, Q: np.ndarray, what: str) -> Problem | None:
         """The first sample of ``Q`` whose body breaks the table plane or enters the base."""
@@ -324,7 +320,7 @@ class Envelope:
         path = self.line_configs(q0, target)
         if isinstance(path, str):
             return None  # the arm itself cannot follow the line and says so
-        return self._body_problem(path[0], "on the line")
+        return self._body_problem(path, "on the line")
 
     def check_joints(
         self, q0: np.ndarray | None, q: np.ndarray, speed: float, accel: float
@@ -425,7 +421,7 @@ class Envelope:
         path = self.line_configs(q0, target)
         if isinstance(path, str):
             return 1.0  # the arm itself refuses the line, with its own reason
-        ok = self._clear_samples(path[0], margin)
+        ok = self._clear_samples(path, margin)
         if ok.all():
             return 1.0
         return max(0.0, (int(np.argmin(ok)) - 1) / (len(ok) - 1))
