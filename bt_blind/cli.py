@@ -34,6 +34,7 @@ SUBCOMMAND_MODULES: list[str] = [
     "bt_blind.cli_experiment",
     "bt_blind.cli_replay",
     "bt_blind.cli_rig",
+    "bt_blind.cli_trees",
 ]
 
 
@@ -301,6 +302,10 @@ def _cmd_show(args: argparse.Namespace) -> int:
     tree = load_tree(args.tree, parse_sets(args.set))
     if args.format == "dot":
         print(render_dot(tree))
+    elif args.format == "btcpp":
+        from bt_blind.btcpp import to_btcpp_xml
+
+        print(to_btcpp_xml(tree), end="")
     else:
         print(render_text(tree, ascii_only=args.format == "ascii"))
     return 0
@@ -449,7 +454,12 @@ def _register_core(sub: Any) -> None:
 
     p = sub.add_parser("show", help="print a tree's structure")
     p.add_argument("tree", metavar="TREE")
-    p.add_argument("--format", choices=["unicode", "ascii", "dot"], default="unicode")
+    p.add_argument(
+        "--format",
+        choices=["unicode", "ascii", "dot", "btcpp"],
+        default="unicode",
+        help="text (unicode, ascii), Graphviz (dot), or BehaviorTree.CPP v4 XML for Groot2 (btcpp)",
+    )
     p.add_argument("--set", action="append", metavar="K=V", help="override a tree param")
     p.set_defaults(func=_cmd_show)
 

@@ -1062,13 +1062,24 @@ class _Loader:
             return None
         target = Path(fv) if os.path.isabs(fv) else scope.base_dir / fv
         display = _display(Path(os.path.normpath(str(target))))
+        if not target.is_file() and not os.path.isabs(fv):
+            # Not next to the including file: a shipped subtree (localize.yaml) of that name.
+            shipped = bundled_trees().get(fv.replace("\\", "/").removesuffix(".yaml"))
+            if shipped is not None:
+                target = shipped
+                display = _display(shipped)
         if not target.is_file():
-            msg = f"included file '{fv}' not found (looked for {display})"
+            msg = (
+                f"included file '{fv}' not found (looked for {display}, "
+                "and among the bundled trees)"
+            )
             try:
                 siblings = [p.name for p in target.parent.glob("*.yaml")]
             except OSError:
                 siblings = []
-            msg += _did_you_mean(Path(fv).name, siblings)
+            msg += _did_you_mean(Path(fv).name, siblings) or _did_you_mean(
+                fv, [f"{name}.yaml" for name in bundled_trees()]
+            )
             self.error(msg, fy.loc())
             return None
         try:

@@ -246,3 +246,23 @@ def test_sim_input_mistakes_exit_2_with_their_location(capsys, tree_file):
     scene = tree_file("objects:\n  - {type: can, xy: [0, 0.6]}\nfriction: lots\n", "scene.yaml")
     rc, _, err = run(capsys, "run", "examples/hello", "--scene", str(scene))
     assert rc == 2 and f"{scene}:" in err and "Traceback" not in err
+
+
+def test_trees_lists_the_bundled_trees_and_their_interfaces(capsys):
+    rc, out, _ = run(capsys, "trees", "--json")
+    assert rc == 0
+    trees = {t["name"]: t for t in json.loads(out)["trees"]}
+    loc = trees["localize"]
+    assert loc["file"] == "localize.yaml" and "Alg. 1" in loc["description"]
+    assert loc["params"]["scan_speed"] == {
+        "type": "float",
+        "default": 0.08,
+        "doc": loc["params"]["scan_speed"]["doc"],
+    }
+    assert set(loc["in"]) == {"/footprint", "/min_z"}
+    assert {"/center", "/grasp_z", "/approach"} <= set(loc["out"])
+    assert "/p1" not in loc["in"] and "/p1" not in loc["out"]  # its own business
+    rc, out, _ = run(capsys, "trees", "localize")
+    assert rc == 0 and out.startswith("localize.yaml - ") and "in     /footprint: Footprint" in out
+    rc, _, err = run(capsys, "trees", "localise")
+    assert rc == 2 and "did you mean 'localize'" in err and "Traceback" not in err

@@ -311,6 +311,40 @@ def test_include_not_found(tree_file):
     assert e.message.endswith("did you mean 'localize.yaml'?")
 
 
+def test_a_shipped_subtree_is_found_from_any_folder(tree_file):
+    # A tree in the user's own folder reuses the paper's localization as shipped.
+    p = tree_file(
+        """
+        tree: mine
+        root:
+          subtree:
+            file: localize.yaml
+            name: Localize
+            remap: {footprint: footprint, min_z: min_z, center: center}
+        """,
+        "work/mine.yaml",
+    )
+    tree = load_tree(p)
+    types = {n.type_name for n in tree.nodes}
+    assert {"LinearScanFT", "OrthogonalProbe", "EstimateCenter"} <= types
+
+
+def test_a_local_file_wins_over_a_shipped_one(tree_file):
+    tree_file("tree: localize\nroot: {behaviour: Succeed}\n", "localize.yaml")
+    p = tree_file("root:\n  subtree: {file: localize.yaml}\n")
+    tree = load_tree(p, registry=REG)
+    assert [n.type_name for n in tree.nodes if n.type_name == "Succeed"] == ["Succeed"]
+
+
+def test_an_include_found_nowhere_says_where_it_looked(tree_file):
+    p = tree_file("root:\n  subtree: {file: localise.yaml}\n")
+    with pytest.raises(TreeLoadErrors) as ei:
+        load_tree(p)
+    (e,) = ei.value.errors
+    assert "not found" in e.message and "among the bundled trees" in e.message
+    assert e.message.endswith("did you mean 'localize.yaml'?")
+
+
 def test_include_cycle_names_the_chain(tree_file):
     a = tree_file("root:\n  subtree: {file: b.yaml}\n", "a.yaml")
     tree_file(

@@ -322,6 +322,20 @@ class HeaderPanel:
             yield second
 
 
+def cut_key(key: str, width: int) -> str:
+    """``key`` in at most ``width`` characters, cut from the left (``…/Localize/p1``).
+
+    The end of a key says which it is; a cut lands on a ``/`` where one is near.
+    """
+    if len(key) <= width:
+        return key
+    tail = key[len(key) - (width - 1) :]
+    slash = tail.find("/")
+    if 0 < slash <= len(tail) // 2:
+        tail = tail[slash:]
+    return "…" + tail
+
+
 class BlackboardPanel:
     """The declared keys with their values; the keys changed this tick marked ``*`` and highlighted."""
 
@@ -338,7 +352,7 @@ class BlackboardPanel:
         height = self.height if self.height is not None else options.height
         table = Table(box=None, show_header=True, pad_edge=False, expand=False, header_style="bold")
         table.add_column("", width=1, no_wrap=True)
-        table.add_column("key", no_wrap=True, overflow="ellipsis")
+        table.add_column("key", no_wrap=True, overflow="crop")
         table.add_column("type", no_wrap=True, style="dim")
         table.add_column("value", no_wrap=True, overflow="ellipsis")
         if height is not None and len(keys) > max(1, height - 1):
@@ -347,16 +361,18 @@ class BlackboardPanel:
             rest = [k for k in keys if k not in s.bb_changed]
             shown = (changed + rest)[:room]
             keys = [k for k in keys if k in shown]
+        key_width = max(12, int(options.max_width * 0.4))
         for key in keys:
             typ = s.spec.keys.get(key, "")
             if key in s.bb:
                 val = format_value(s.bb[key], self.width)
             else:
                 val = "–"
+            shown_key = cut_key(key, key_width)
             if key in s.bb_changed:
-                table.add_row("*", key, typ, val, style="bold yellow")
+                table.add_row("*", shown_key, typ, val, style="bold yellow")
             else:
-                table.add_row(" ", key, typ, val, style="" if key in s.bb else "dim")
+                table.add_row(" ", shown_key, typ, val, style="" if key in s.bb else "dim")
         if not keys:
             yield Text("(no blackboard keys)", style="dim")
             return

@@ -16,6 +16,7 @@ from bt_blind.viz.panels import (
     TimingPanel,
     TreePanel,
     TreeView,
+    cut_key,
 )
 from hardware.interfaces import Pose
 
@@ -130,6 +131,19 @@ def test_blackboard_panel_marks_changed_keys():
     assert "Pose(0.1, 0.6, 0.05)" in lines["/p1"] and not lines["/p1"].lstrip().startswith("*")
     assert lines["/width"].lstrip().startswith("*") and "0.0857" in lines["/width"]
     assert "–" in lines["/v1"]  # declared, never written
+
+
+def test_long_blackboard_keys_are_cut_from_the_left():
+    assert cut_key("/clear_table/Localize/p1", 16) == "…/Localize/p1"
+    assert cut_key("/p1", 16) == "/p1"
+    assert len(cut_key("/a" * 40, 12)) <= 12 and cut_key("/a" * 40, 12).endswith("/a")
+    long = "/clear_table/HandleContact/GraspAndBin/grasp_attempts"
+    spec = spec_from([("root", "sequence", None)], keys={long: "int", "/w": "float"})
+    state = ViewState.initial(spec)
+    state.bb = {long: 3}
+    text = render(BlackboardPanel(state), width=50)
+    row = next(ln for ln in text.splitlines() if "grasp_attempts" in ln)
+    assert "…/" in row and "/clear_table" not in row  # the end of the key is what shows
 
 
 def test_events_header_timing_panels():

@@ -1,0 +1,58 @@
+"""`bt-blind show --format btcpp`: BehaviorTree.CPP v4 XML that parses back to the same tree."""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+
+import pytest
+
+from bt_blind.btcpp import to_btcpp_xml
+from bt_blind.cli import main
+from bt_blind.loader import bundled_trees, load_tree
+
+BUILTIN = {
+    "Sequence",
+    "ReactiveSequence",
+    "Fallback",
+    "ReactiveFallback",
+    "Parallel",
+    "RetryUntilSuccessful",
+    "Repeat",
+    "Inverter",
+    "Timeout",
+    "ForceSuccess",
+    "ForceFailure",
+}
+
+
+@pytest.mark.parametrize("name", sorted(bundled_trees()))
+def test_every_bundled_tree_parses_back_node_for_node(name: str) -> None:
+    tree = load_tree(name)
+    doc = ET.fromstring(to_btcpp_xml(tree))
+    assert doc.tag == "root" and doc.get("BTCPP_format") == "4"
+    (bt,) = doc.findall("BehaviorTree")
+    assert bt.get("ID") == tree.name == doc.get("main_tree_to_execute")
+    elements = list(bt.iter())[1:]
+    assert len(elements) == len(tree.nodes)
+    # the same names in the same (pre-)order
+    assert [e.get("name") for e in elements] == [n.path.rsplit("/", 1)[-1] for n in tree.nodes]
+    model = {e.get("ID"): e for e in doc.find("TreeNodesModel")}
+    for e in elements:
+        assert e.tag in BUILTIN or e.tag in model, e.tag
+
+
+def test_the_paper_tree_maps_to_btcpp_nodes_and_ports(capsys) -> None:
+    assert main(["show", "clear_table", "--format", "btcpp"]) == 0
+    doc = ET.fromstring(capsys.readouterr().out)
+    bt = doc.find("BehaviorTree")
+    sweep = bt.find(".//Fallback[@name='Sweep']")
+    assert sweep is not None and sweep.find("Repeat").get("num_cycles") == "-1"
+    retry = bt.find(".//RetryUntilSuccessful[@name='UntilBothContacts']")
+    assert retry.get("num_attempts") == "8"
+    scan = retry.find(".//LinearScanFT")
+    assert scan.get("scan_speed") == "0.08" and scan.get("footprint") == "{footprint}"
+    assert scan.get("p1") == "{Localize/p1}"  # a subtree's own key, namespaced
+    model = doc.find("TreeNodesModel/Action[@ID='LinearScanFT']")
+    ports = {p.get("name"): p for p in model}
+    assert ports["footprint"].tag == "input_port" and ports["footprint"].get("type") == "Footprint"
+    assert ports["p1"].tag == "output_port" and ports["scan_speed"].get("default") == "0.08"
