@@ -499,7 +499,10 @@ class EstimateCenter(BlindBehaviour):
         self.write("grasp_z", float(z))
         self.write("approach", geo.unit(v2))
         self.emit(
-            "info", f"centre estimate ({c[0]:.3f}, {c[1]:.3f}), grasp z {z:.3f}", center=c, z=z
+            "object_localized",
+            f"centre estimate ({c[0]:.3f}, {c[1]:.3f}), grasp z {z:.3f}",
+            center=c,
+            z=z,
         )
         self.feedback_message = "centre estimated"
         return Status.SUCCESS

@@ -715,7 +715,7 @@ class ProbeShapeFT(DrivesArm):
         self.write("grasp_z", float(ws.table_z + p.grasp_height))
         self.write("approach", radial)
         self.emit(
-            "info",
+            "object_localized",
             f"fitted {shape.kind} at ({shape.center[0]:.3f}, {shape.center[1]:.3f}), "
             f"yaw {math.degrees(shape.yaw):.0f} deg, {shape.length * 100:.1f} x "
             f"{shape.width * 100:.1f} cm, rms {fit.rms * 1000:.1f} mm"

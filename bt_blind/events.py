@@ -17,6 +17,7 @@ KINDS = (
     "info",
     "skin_contact",
     "ft_contact",
+    "object_localized",
     "grasp_attempt",
     "grasp_result",
     "object_binned",

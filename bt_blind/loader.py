@@ -48,6 +48,7 @@ from typing import Any
 
 import py_trees
 
+from bt_blind.account import Goal
 from bt_blind.errors import BtBlindError, Location, TreeFileError, TreeLoadErrors
 from bt_blind.registry import Registry, RegistryError
 from bt_blind.treefile.kinds import KINDS, Kind
@@ -67,7 +68,7 @@ __all__ = [
 
 Behaviour = py_trees.behaviour.Behaviour
 
-TOP_LEVEL_KEYS = ("tree", "description", "params", "root")
+TOP_LEVEL_KEYS = ("tree", "description", "goal", "params", "root")
 BEHAVIOUR_KEYS = ("behaviour", "name", "params", "inputs", "outputs")
 SUBTREE_KEYS = ("file", "name", "namespace", "params", "remap")
 PARAM_DECL_KEYS = ("type", "default", "doc", "choices")
@@ -152,10 +153,12 @@ class LoadedTree:
         keys: dict[str, str],
         includes: list[str],
         spec: _Spec,
+        goal: Goal = Goal.TREE,
     ) -> None:
         """Built by :func:`load_tree`; builds the first tree (``root``/``nodes``) at once."""
         self.name = name
         self.description = description
+        self.goal = goal
         self.path = path
         self.params = params
         self.param_decls = param_decls
@@ -326,6 +329,7 @@ class _Loader:
         self.parsed: dict[str, tuple[YNode | None, bool]] = {}
         self.count = 0
         self.too_big = False
+        self.goal = Goal.TREE
 
     # ---------------------------------------------------------------- errors
 
@@ -484,6 +488,18 @@ class _Loader:
 
     # ---------------------------------------------------------------- document
 
+    def goal_of(self, y: YNode) -> Goal:
+        """The ``goal:`` of a tree file (the default, ``tree``, after a located error)."""
+        names = [g.value for g in Goal]
+        if y.kind == "scalar" and isinstance(y.value, str) and y.value in names:
+            return Goal(y.value)
+        word = y.value if y.kind == "scalar" and isinstance(y.value, str) else ""
+        self.error(
+            f"'goal' must be one of {', '.join(names)}, got {_what(y)}{_did_you_mean(word, names)}",
+            y.loc(),
+        )
+        return Goal.TREE
+
     def document(
         self,
         doc: YNode,
@@ -524,6 +540,8 @@ class _Loader:
                 description = y.value
             elif not (y.kind == "scalar" and y.value is None):
                 self.error(f"'description' must be text, got {_what(y)}", y.loc())
+        if "goal" in body and instance_loc is None:  # an included tree's goal is its includer's
+            self.goal = self.goal_of(body["goal"])
         self.params(
             body.get("params"), scope, incoming, incoming_locs, overrides, instance_loc, doc
         )
@@ -1294,6 +1312,7 @@ def _load(
             keys,
             loader.includes,
             root,
+            goal=loader.goal,
         )
     except BtBlindError as e:
         raise TreeLoadErrors([TreeFileError(e.message, e.location or Location(display))]) from None

@@ -31,6 +31,7 @@ from typing import Any
 import py_trees
 from py_trees.common import Status
 
+from bt_blind.account import account_of, goal_problem
 from bt_blind.errors import HardwareError, UsageError
 from bt_blind.events import Event, EventLog, _jsonable
 from bt_blind.loader import LoadedTree, NodeInfo, load_tree
@@ -71,6 +72,7 @@ class RunResult:
     reason: str | None = None
     info: dict[str, Any] = field(default_factory=dict)
     tree: str = ""
+    goal: str = "tree"
 
     @property
     def exit_code(self) -> int:
@@ -94,6 +96,8 @@ class RunResult:
             "events_count": len(self.events),
             "events_by_kind": dict(sorted(kinds.items())),
             "tree": self.tree,
+            "goal": self.goal,
+            "account": account_of(self.events).to_json(),
             "rig": self.info.get("rig"),
             "exit_code": self.exit_code,
             "info": _jsonable(self.info),
@@ -218,6 +222,7 @@ class Runner:
             reason=reason if reason is not None else self._reason(status),
             info=info,
             tree=self.loaded.name,
+            goal=self.loaded.goal.value,
         )
 
     def run(self) -> RunResult:
@@ -267,7 +272,13 @@ class Runner:
             self.tree.shutdown()
         except RigFault:
             pass
-        self.result = self._result(status)
+        goal_reason = None
+        if status == "SUCCESS":
+            goal_reason = goal_problem(self.loaded.goal, account_of(self.events.events))
+            if goal_reason is not None:
+                status = "FAILURE"
+                self.events.emit(Event(self.rig.clock.now(), "failure", "goal", goal_reason, {}))
+        self.result = self._result(status, goal_reason)
         self._notify("on_finish", self.result)
         return self.result
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from bt_blind.account import GOAL_DOCS, Goal
 from bt_blind.registry import Registry
 from bt_blind.treefile.kinds import KINDS, Kind
 from bt_blind.treefile.types import TYPE_NAMES, TypeSpec
@@ -184,7 +185,10 @@ def tree_schema(registry: Registry | None = None) -> dict[str, Any]:
             "subtree": {
                 "type": "object",
                 "properties": {
-                    "file": {"type": "string", "description": "tree file, relative to this file"},
+                    "file": {
+                        "type": "string",
+                        "description": "tree file, relative to this file, else a bundled tree",
+                    },
                     "name": _ref("name"),
                     "namespace": {"type": "string", "pattern": _IDENT},
                     "params": _nullable_object({"type": "object"}),
@@ -237,6 +241,11 @@ def tree_schema(registry: Registry | None = None) -> dict[str, Any]:
         "properties": {
             "tree": {"type": "string", "pattern": "^[^/]+$", "description": "the tree's name"},
             "description": {"type": ["string", "null"]},
+            "goal": {
+                "enum": [g.value for g in Goal],
+                "description": "what success means, checked on the robot's own account: "
+                + "; ".join(f"{g.value}: {doc}" for g, doc in GOAL_DOCS.items()),
+            },
             "params": _nullable_object(
                 {
                     "type": "object",

@@ -31,7 +31,7 @@ class _TruthAtFits:
         self.at_fit: list[list[tuple[float, float]]] = []
 
     def on_event(self, runner, event) -> None:
-        if event.kind == "info" and "shape" in event.data:
+        if event.kind == "object_localized":
             self.at_fit.append([o["position"][:2] for o in self.rig.object_poses()])
 
 
@@ -57,7 +57,7 @@ def _describe(result) -> str:
 
 
 def _fits(result) -> list[dict]:
-    return [e.data["shape"] for e in result.events if e.kind == "info" and "shape" in e.data]
+    return [e.data["shape"] for e in result.events if e.kind == "object_localized"]
 
 
 def test_default_scene_is_cleared_with_a_fitted_outline() -> None:
@@ -201,7 +201,7 @@ def test_jaws_closing_on_nothing_at_grasp_height_bring_the_grasps_from_above() -
         done = False
 
         def on_event(self, runner, event) -> None:
-            if not self.done and event.kind == "info" and "shape" in event.data:
+            if not self.done and event.kind == "object_localized":
                 self.done = True
                 c = event.data["shape"]["center"]
                 s = math.sin(math.pi / 4)  # on its broad side: 5.3 cm high

@@ -6,6 +6,7 @@
 #   bt-blind run baseline_ee_only
 tree: baseline_ee_only
 description: End-effector-only baseline - scan the whole table with F/T lines, grasp and bin each object met.
+goal: all_localized_binned  # every object it localized must end in the basket
 params:
   probe_ref_z:
     type: float

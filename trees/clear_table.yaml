@@ -10,6 +10,7 @@
 # cleared in one run. The run ends at the leftmost position: SUCCESS.
 tree: clear_table
 description: Sweep the table with the skin, localize each touched object by F/T, grasp it and bin it.
+goal: all_localized_binned  # every object it localized must end in the basket
 params:
   sweep_step_deg:
     type: any

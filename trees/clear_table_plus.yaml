@@ -12,6 +12,7 @@
 # two attempts failed is not searched again. The run ends at the leftmost position: SUCCESS.
 tree: clear_table_plus
 description: Skin sweep with resumed descents, shape-fitting F/T localization, ranked grasps, bin.
+goal: all_localized_binned  # every object it localized must end in the basket
 params:
   sweep_step_deg:
     type: any

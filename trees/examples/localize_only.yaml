@@ -5,6 +5,7 @@
 #   bt-blind run examples/localize_only --set pan_deg=0
 tree: localize_only
 description: Descend once at x, localize the touched object with F/T scans, report the centre.
+goal: any_localized  # an inventory: success is having found an object
 params:
   pan_deg:
     type: float
