@@ -403,7 +403,7 @@ def test_every_error_of_a_file_in_one_pass():
         """
     )
     assert errs == [
-        "t.yaml:1:1: unknown top-level key 'tre'; did you mean 'tree'? (allowed: tree, description, params, root)",
+        "t.yaml:1:1: unknown top-level key 'tre'; did you mean 'tree'? (allowed: tree, description, goal, params, root)",
         "t.yaml:3:3: sequence needs 'memory: true|false' (true: resume at the running child on the next tick; "
         "false: re-evaluate from the first child every tick)",
         "t.yaml:5:20: unknown behaviour 'Wiat'; did you mean 'Wait'?",
