@@ -40,7 +40,7 @@ from behaviours import geometry as geo
 from behaviours import shape_fit as sf
 from behaviours.grasp import holds_object
 from behaviours.motion import TRANSIT_ACCEL, DrivesArm, Leg, LegRunner, _doc, action_leg
-from behaviours.sweep import DescendUntilSkinContact
+from behaviours.sweep import DescendParams, DescendUntilSkinContact
 from bt_blind.behaviour import BlindBehaviour, Port, Status
 from hardware.interfaces import Footprint, Pose, rotation_matrix
 
@@ -124,19 +124,9 @@ _MEMORY_PORT = Port("any", "The run's memory (PlusMemory: free space, contacts, 
 
 
 @dataclass(frozen=True)
-class DescendRecordedParams:
-    """Parameters of :class:`DescendRecorded` (those of DescendUntilSkinContact, and more)."""
+class DescendRecordedParams(DescendParams):
+    """Parameters of :class:`DescendRecorded`: those of DescendUntilSkinContact, and more."""
 
-    mode: str = _doc("tilt", "tilt (lower the stretched arm about the shoulder) or vertical.")
-    speed: float = _doc(0.15, "Descent speed (m/s) of the arm's far end near the objects.")
-    accel: float = _doc(1.0, "Descent acceleration (m/s^2).")
-    fast_speed: float = _doc(
-        0.45, "Speed (m/s) while every pad over the table is above slow_height (nothing to hit)."
-    )
-    slow_height: float = _doc(0.32, "Slow down once a pad over the table is this low (m).")
-    min_tilt_deg: float = _doc(-5.0, "Never lower the upper arm below this (deg).")
-    margin: float = _doc(0.05, "Inflation of the contacting pad's footprint on every side (m).")
-    safety_height: float | None = _doc(None, "Stop this high above the table (m).")
     max_failures: int = _doc(
         2, "A contact on a place where this many attempts failed is skipped (FAILURE)."
     )

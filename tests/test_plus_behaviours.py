@@ -222,3 +222,17 @@ def test_jaws_closing_on_nothing_at_grasp_height_bring_the_grasps_from_above() -
     assert empty and empty[-1].message.startswith("empty grasp"), _describe(res)
     after = [e for e in res.events if e.kind == "grasp_attempt" and e.t > notes[0].t]
     assert after and "top" in after[0].message, _describe(res)
+
+
+def test_the_recorded_descent_checks_its_params_as_the_paper_descent_does() -> None:
+    # Its params are the paper descent's, derived: a typo in mode is refused, not run as tilt.
+    from bt_blind.errors import TreeLoadErrors
+    from bt_blind.loader import load_tree_text
+
+    with pytest.raises(TreeLoadErrors) as ei:
+        load_tree_text("root:\n  behaviour: DescendRecorded\n  params: {mode: vertcal}\n", "t.yaml")
+    (e,) = ei.value.errors
+    assert (
+        "expected one of 'tilt' | 'vertical'" in e.message
+        and "did you mean 'vertical'" in e.message
+    )
