@@ -382,7 +382,10 @@ class Gripper(Protocol):
 class Rig(Protocol):
     """Everything a tree may drive, bundled: the one object handed to behaviours at setup.
 
-    Parts a rig does not have are ``None`` (the null rig has only a clock).
+    Parts a rig does not have are ``None`` (the null rig has only a clock). The
+    simulated and the real rig's ``arm`` is the safety layer
+    (:class:`hardware.safety.SafeArm`); its ``envelope`` answers the planning
+    questions behaviours ask to stay inside the limits (``behaviours.motion.LegRunner``).
     """
 
     name: str
