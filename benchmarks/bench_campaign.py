@@ -1,7 +1,7 @@
 """Campaign throughput: runs per minute with N local workers (default: the `shapes` campaign, 2 workers).
 
-The issue's target: the whole `shapes` campaign (210 runs) within 15 minutes
-on a 2-core machine. Usage::
+The target: the whole `shapes` campaign (210 runs) within 5 minutes on a
+2-core machine with 2 workers. Usage::
 
     python benchmarks/bench_campaign.py                      # the full shapes campaign, 2 workers
     python benchmarks/bench_campaign.py --limit 42 --workers 2
@@ -25,7 +25,7 @@ from pathlib import Path
 from bt_blind.experiments import get_campaign, run_campaign
 from bt_blind.experiments.executors import LocalExecutor
 
-TARGET_S = 15 * 60
+TARGET_S = 5 * 60
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -80,6 +80,9 @@ def main(argv: list[str] | None = None) -> int:
         "mean_rig_s_per_run": round(rig / n, 1),
         "mean_wall_s_per_run": round(run_wall / n, 2),
         "real_time_factor_per_worker": round(rig / run_wall, 1) if run_wall else None,
+        # Per run, what a worker spends outside the tick loop: the rig's reset to the run's
+        # scene, loading the tree, writing the result (the workers keep one simulator each).
+        "overhead_s_per_run": round(max(0.0, wall * args.workers - run_wall) / n, 3),
         "mean_cpu_s_per_run": None if mean_cpu is None else round(mean_cpu, 2),
         # What the full campaign costs on `workers` otherwise idle cores (CPU-bound estimate).
         "projected_full_campaign_cpu_bound_s": None
