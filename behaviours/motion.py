@@ -110,10 +110,12 @@ def _along(a: Pose, b: Pose, s: float) -> Pose:
     )
 
 
-def raised_clear(envelope: Any, pose: Pose, q_near: np.ndarray) -> tuple[Pose, float]:
+def raised_clear(envelope: Any, pose: Pose, q_near: np.ndarray | None = None) -> tuple[Pose, float]:
     """``pose`` raised as far as ``envelope`` needs for the body to keep its clearances, and by how much.
 
-    Unchanged (lift 0) when it is clear already, or when no raise of under 0.5 m helps.
+    ``q_near``: where the arm comes from in a straight line (None: a pose planned
+    ahead, in whichever configuration needs the least lift). Unchanged (lift 0)
+    when it is clear already, or when no raise of under 0.5 m helps.
     """
     lift = envelope.lift_to_clear(pose, q_near)
     if not 0.0 < lift < 0.5:
@@ -389,7 +391,7 @@ class DrivesArm(BlindBehaviour):
         envelope = getattr(self.rig.arm, "envelope", None)
         if envelope is None:
             return pose
-        raised, lift = raised_clear(envelope, pose, self.rig.arm.joint_positions())
+        raised, lift = raised_clear(envelope, pose)  # planned ahead of the arm's path there
         key = (what, round(lift, 2))
         if lift > 0.0 and key not in self._envelope_said:
             self._envelope_said.add(key)

@@ -426,19 +426,29 @@ class Envelope:
             return 1.0
         return max(0.0, (int(np.argmin(ok)) - 1) / (len(ok) - 1))
 
-    def lift_to_clear(self, target: Pose, q_near: np.ndarray, margin: float = 0.002) -> float:
+    def lift_to_clear(
+        self, target: Pose, q_near: np.ndarray | None = None, margin: float = 0.002
+    ) -> float:
         """How much higher (m, 0 if none) ``target`` must be for the body to keep its clearances.
 
-        The body at the target's joint solution nearest ``q_near``; ``inf`` when
-        the target has no solution.
+        With ``q_near`` the body is the one at the target's joint solution nearest
+        it (where a straight move from ``q_near`` ends); without, the least lift over
+        every solution (planning a pose the arm is not yet near: the arm can come to
+        it in the configuration that needs the least). ``inf`` when the target has no
+        solution.
         """
         if self.body is None or self.tool_inv is None:
             return 0.0
-        T = kin.pose_to_matrix(target.xyz, target.q)
-        q = kin.ik(T @ self.tool_inv, q_near=np.asarray(q_near, dtype=float))
-        if q is None:
+        F = kin.pose_to_matrix(target.xyz, target.q) @ self.tool_inv
+        if q_near is not None:
+            q = kin.ik(F, q_near=np.asarray(q_near, dtype=float))
+            solutions = [] if q is None else [q]
+        else:
+            solutions = kin.ik_all(F)
+        if not solutions:
             return math.inf
-        deficit = float(np.max(self._floor + margin - self.body.lowest_z(q)[0]))
+        low = self.body.lowest_z(np.stack(solutions))
+        deficit = float(np.min(np.max(self._floor + margin - low, axis=1)))
         tcp_floor = self.limits.table_z + self.limits.tool_clearance + margin
         return max(0.0, deficit, tcp_floor - float(target.xyz[2]))
 
@@ -550,9 +560,8 @@ class SafeArm:
         """Whether the wrapped arm can reach ``target`` with the body inside the envelope."""
         if self.limits.check_point(np.asarray(target.position, dtype=float)) is not None:
             return False
-        q = self._joints_now()
-        if q is not None and self.envelope.lift_to_clear(target, q, margin=0.0) > 0.0:
-            return False
+        if self.envelope.lift_to_clear(target, margin=0.0) > 0.0:
+            return False  # no configuration of the arm there keeps the body clear
         return self.arm.reachable(target)
 
     def move_linear(self, target: Pose, speed: float, accel: float) -> int:
