@@ -105,7 +105,9 @@ WORKLOADS = {"idle": work_idle, "sweep": work_sweep, "scan": work_scan}
 def bench_speed(reps: int) -> dict[str, dict[str, float]]:
     """Real-time factors per workload (wall and CPU time): best and median of ``reps`` runs."""
     out: dict[str, dict[str, float]] = {}
-    rig = SimRig(Scene.default())
+    rig = SimRig(
+        Scene.default(), limits=None
+    )  # the physics alone: bench_pipeline runs the envelope
     try:
         for name, body in WORKLOADS.items():
             wall, cpu = [], []
@@ -134,7 +136,9 @@ def bench_memory(resets: int) -> dict[str, float]:
     import pybullet as p
 
     base = rss_mb()
-    rig = SimRig(Scene.default())
+    rig = SimRig(
+        Scene.default(), limits=None
+    )  # the physics alone: bench_pipeline runs the envelope
     one = rss_mb()
     bodies0 = p.getNumBodies(physicsClientId=rig._client)
     scenes = [
