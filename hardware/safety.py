@@ -223,6 +223,7 @@ class Envelope:
         self.tool = None if tool is None else np.asarray(tool, dtype=float)
         self.tool_inv = None if tool is None else np.linalg.inv(self.tool)
         self.body = body
+        self._last_line: tuple[tuple, np.ndarray | str] | None = None
         if body is not None:
             self._floor = np.array([limits.table_z + limits.clearance(z) for z in body.zones])
             self._tool_zone = body.zones == Zone.TOOL
@@ -239,8 +240,17 @@ class Envelope:
         """Joint configurations (N, 6) along the straight TCP line from ``q0`` to ``target``.
 
         Solved as the controller does (nearest IK solution, sample by sample);
-        a string says why the line cannot be followed.
+        a string says why the line cannot be followed. The last line is kept: a
+        planner's question about a leg and the check of the same command share it.
         """
+        key = (np.asarray(q0, dtype=float).tobytes(), tuple(target.position), tuple(target.quat))
+        if self._last_line is not None and self._last_line[0] == key:
+            return self._last_line[1]
+        path = self._solve_line(q0, target)
+        self._last_line = (key, path)
+        return path
+
+    def _solve_line(self, q0: np.ndarray, target: Pose) -> np.ndarray | str:
         assert self.tool_inv is not None
         T0 = self.tcp(q0)[0]
         p0, quat0 = kin.matrix_to_pose(T0)
