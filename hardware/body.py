@@ -154,7 +154,6 @@ class BodyModel:
     """The UR10e's links, its skin pads and the gripper, for the safety envelope.
 
     ``pads`` are the skin pads (on their links, as in the rig config);
-    ``tcp_offset`` is the flange-to-TCP distance along the tool axis (m);
     ``max_width`` the widest jaw opening (the fingers are modelled there).
     """
 
@@ -162,7 +161,6 @@ class BodyModel:
         self,
         pads: Sequence[PadGeometry] = (),
         *,
-        tcp_offset: float = 0.215,
         max_width: float = 0.15,
     ) -> None:
         parts: list[Part] = []
@@ -200,7 +198,6 @@ class BodyModel:
             parts.append(_box_part(name, 5, Zone.TOOL, half, T))
             spines.append(_box_spine(half, T))
         self.parts: tuple[Part, ...] = tuple(parts)
-        self.tcp_offset = float(tcp_offset)
         self.zones = np.array([p.zone for p in parts])
         self._link = np.array([p.link for p in parts])
         self._seg = np.array([p.kind is not ShapeKind.BOX for p in parts])

@@ -34,8 +34,6 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from hardware.body import BodyModel
 from hardware.clock import WallClock
 from hardware.interfaces import Arm, Clock, ForceTorque, Gripper, RigFault, Skin, Workspace
@@ -50,11 +48,7 @@ def envelope_for(config: RigConfig) -> Envelope:
     return Envelope(
         config.limits,
         tool=tool_matrix(config.robot.tcp_offset),
-        body=BodyModel(
-            config.skin.pads,
-            tcp_offset=float(np.linalg.norm(config.robot.tcp_offset[:3])),
-            max_width=config.gripper.max_width,
-        ),
+        body=BodyModel(config.skin.pads, max_width=config.gripper.max_width),
     )
 
 

@@ -118,7 +118,7 @@ def sim_envelope(limits: SafetyLimits) -> Envelope:
     return Envelope(
         limits,
         tool=tool_matrix(G.TCP_OFFSET),
-        body=BodyModel(PADS, tcp_offset=G.TCP_OFFSET, max_width=G.MAX_WIDTH),
+        body=BodyModel(PADS, max_width=G.MAX_WIDTH),
     )
 
 
