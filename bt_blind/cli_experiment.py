@@ -30,11 +30,16 @@ def register(subparsers: Any) -> None:
 
     p = subparsers.add_parser(
         "experiment",
-        help="run one of the paper's campaigns (resumable)",
-        description="Run a named campaign of the paper's evaluation in the simulator. Results go "
-        "to DIR/results.jsonl, one line per run; running the same command again resumes.",
+        help="run a campaign: one of the paper's, or a campaign file (resumable)",
+        description="Run a campaign in the simulator: a shipped one by name (the paper's "
+        "evaluation) or a campaign file (docs/experiments.md). Results go to DIR/results.jsonl, "
+        "one line per run; running the same command again resumes.",
     )
-    p.add_argument("name", metavar="NAME", help="campaign: " + ", ".join(CAMPAIGNS))
+    p.add_argument(
+        "name",
+        metavar="NAME|FILE.yaml",
+        help="shipped campaign (" + ", ".join(CAMPAIGNS) + ") or a campaign file",
+    )
     p.add_argument(
         "--reps",
         type=int,
@@ -68,14 +73,15 @@ def register(subparsers: Any) -> None:
         "--tree",
         metavar="TREE",
         default=None,
-        help="tree to run instead of clear_table (name or path)",
+        help="tree to run instead of the campaign's (its first, with several; name or path)",
     )
     p.add_argument(
         "--seed",
         type=int,
-        default=0,
+        default=None,
         metavar="S",
-        help="campaign seed; each run's seed derives from it and the run index",
+        help="campaign seed (default: the campaign's, 0 for the shipped ones); each run's "
+        "seed derives from it and the run index",
     )
     p.add_argument(
         "--limit",
@@ -89,7 +95,7 @@ def register(subparsers: Any) -> None:
         type=float,
         default=None,
         metavar="S",
-        help="rig seconds before a run is stopped (default 600; baseline 2400)",
+        help="rig seconds before a run is stopped (default: the campaign's; 600, baseline 2400)",
     )
     p.add_argument(
         "--set",
@@ -97,7 +103,7 @@ def register(subparsers: Any) -> None:
         default=[],
         metavar="K=V",
         dest="set",
-        help="override a tree parameter for every run (repeatable)",
+        help="override a tree parameter for every run, over the campaign's params (repeatable)",
     )
     p.add_argument(
         "--fault",
@@ -198,12 +204,15 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         raise UsageError("--scheduler is only for --executor dask")
     if args.max_time is not None and args.max_time <= 0:
         raise UsageError(f"--max-time must be positive (got {args.max_time})")
-    overrides = _parse_sets(args.set)
-    faults = _parse_faults(getattr(args, "fault", []) or [])
+    cli_overrides = _parse_sets(args.set)
+    cli_faults = _parse_faults(getattr(args, "fault", []) or [])
+    overrides = {**campaign.overrides, **cli_overrides}
+    faults = {**campaign.faults, **cli_faults}
+    seed = campaign.seed if args.seed is None else args.seed
     specs = campaign.runs(
         reps=args.reps,
         tree=args.tree,
-        seed=args.seed,
+        seed=seed,
         limit=args.limit,
         max_time=args.max_time,
         overrides=overrides,
@@ -218,7 +227,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         raise UsageError(f"--workers must be >= 0 (got {workers})")
     manifest = {
         "campaign": campaign.name,
-        "seed": args.seed,
+        "seed": seed,
         "tree": args.tree or campaign.tree,
         "overrides": overrides,
         "max_time": args.max_time,

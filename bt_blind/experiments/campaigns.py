@@ -1,4 +1,4 @@
-"""The paper's experiments as named campaigns: each a list of configurations times repetitions.
+"""Campaigns: each a list of configurations times repetitions, expanded to one spec per run.
 
 A campaign expands to a list of :class:`RunSpec`, one per run. Runs are ordered
 repetition-major (every configuration once, then every configuration again,
@@ -6,7 +6,10 @@ repetition-major (every configuration once, then every configuration again,
 covers the configurations evenly, and raising ``--reps`` later only appends
 runs, keeping every index, seed and result already stored.
 
-The campaigns (paper, Section "Experiments"; numbers in FACTS.md):
+The paper's campaigns are shipped as campaign files, ``campaigns/NAME.yaml``
+(the format: :mod:`bt_blind.experiments.campaignfile`, docs/experiments.md);
+the constants below are their layouts, which the report draws on (paper,
+Section "Experiments"; numbers in FACTS.md):
 
 * ``position-grid``: the can on a 16 x 16 grid, x -0.30..0.30, y 0.30..0.90, 4 cm step, 5 reps;
 * ``shapes``: 5 objects at (0, 0.6), rotations 90, 45, 0, -45, -90 deg (the can once), 10 reps;
@@ -18,9 +21,10 @@ The campaigns (paper, Section "Experiments"; numbers in FACTS.md):
 
 from __future__ import annotations
 
-import itertools
-from collections.abc import Callable
+import os
+from collections.abc import Iterator, Mapping
 from dataclasses import asdict, dataclass, field
+from pathlib import Path
 from typing import Any
 
 from bt_blind.errors import UsageError
@@ -42,6 +46,7 @@ __all__ = [
     "RUN_TIME_LIMIT_S",
     "BASELINE_TIME_LIMIT_S",
     "get_campaign",
+    "shipped_campaigns",
 ]
 
 #: The five objects, in the order the report lists them.
@@ -88,13 +93,16 @@ class Config:
     """One configuration of a campaign: a label, the objects, and the factors the report groups by.
 
     ``tree`` (when set) replaces the campaign's tree for this configuration,
-    e.g. the baseline's end-effector-only tree; ``tree_role`` names that role.
+    e.g. the baseline's end-effector-only tree. ``scene`` holds the settings
+    of a scene file besides its objects (friction, noise, faults, detector,
+    rates, placement_jitter); None means the simulator's defaults.
     """
 
     label: str
     objects: tuple[Placement, ...]
     factors: dict[str, Any] = field(default_factory=dict)
     tree: str | None = None
+    scene: dict[str, Any] | None = None
 
 
 @dataclass(frozen=True)
@@ -116,6 +124,8 @@ class RunSpec:
     overrides: dict[str, str] = field(default_factory=dict)
     #: Simulator faults injected into the scene (``hardware.sim`` scene ``faults:`` keys).
     faults: dict[str, Any] = field(default_factory=dict)
+    #: A scene file's settings besides its objects (None: the simulator's defaults).
+    scene: dict[str, Any] | None = None
 
     @property
     def run_id(self) -> str:
@@ -150,26 +160,35 @@ class RunSpec:
 
 @dataclass(frozen=True)
 class Campaign:
-    """A named campaign: how to build its configurations, its default repetitions and time limit."""
+    """A named campaign: its configurations, default repetitions, seed, time limit and tree.
+
+    Campaigns come from campaign files (:mod:`bt_blind.experiments.campaignfile`);
+    ``source`` is that file. ``overrides`` (tree params) and ``faults`` are
+    the file's; the command line's ``--set`` and ``--fault`` go over them.
+    """
 
     name: str
     description: str
-    build: Callable[[], list[Config]]
+    config_list: tuple[Config, ...]
     reps: int
     max_time: float = RUN_TIME_LIMIT_S
     tree: str = SKIN_TREE
     rig: str = "sim"
+    seed: int = 0
+    overrides: dict[str, str] = field(default_factory=dict)
+    faults: dict[str, Any] = field(default_factory=dict)
+    source: str | None = None
 
     def configs(self) -> list[Config]:
         """The configurations, in a fixed order."""
-        return self.build()
+        return list(self.config_list)
 
     def runs(
         self,
         *,
         reps: int | None = None,
         tree: str | None = None,
-        seed: int = 0,
+        seed: int | None = None,
         limit: int | None = None,
         max_time: float | None = None,
         overrides: dict[str, str] | None = None,
@@ -179,8 +198,13 @@ class Campaign:
 
         ``tree`` replaces the campaign's tree (not a configuration's own tree,
         so the baseline keeps its end-effector-only runs); ``limit`` keeps the
-        first N runs; ``max_time`` overrides the rig-time limit per run.
+        first N runs; ``max_time`` overrides the rig-time limit per run;
+        ``seed`` the campaign's seed; ``overrides`` and ``faults`` go over the
+        campaign's own.
         """
+        seed = self.seed if seed is None else seed
+        overrides = {**self.overrides, **(overrides or {})}
+        faults = {**self.faults, **(faults or {})}
         reps = self.reps if reps is None else reps
         if reps < 1:
             raise UsageError(f"--reps must be at least 1 (got {reps})")
@@ -206,8 +230,9 @@ class Campaign:
                         max_time=self.max_time if max_time is None else max_time,
                         rig=self.rig,
                         factors=dict(cfg.factors),
-                        overrides=dict(overrides or {}),
-                        faults=dict(faults or {}),
+                        overrides=dict(overrides),
+                        faults=dict(faults),
+                        scene=None if cfg.scene is None else dict(cfg.scene),
                     )
                 )
                 if limit is not None and len(specs) >= limit:
@@ -215,112 +240,51 @@ class Campaign:
         return specs
 
 
-# --------------------------------------------------------------------------- builders
+# --------------------------------------------------------------------------- shipped files
 
 
-def _fmt_deg(a: float) -> str:
-    return f"{a:+g}°" if a else "0°"
+def shipped_campaigns() -> dict[str, Path]:
+    """The campaign files shipped in the ``campaigns`` package, by campaign name (file stem)."""
+    import campaigns as pkg
+
+    root = Path(pkg.__file__).parent
+    return {p.stem: p for p in sorted(root.glob("*.yaml"))}
 
 
-def _position_grid() -> list[Config]:
-    return [
-        Config(
-            label=f"can @ ({x:+.2f}, {y:.2f})",
-            objects=(Placement("can", x, y, 0.0),),
-            factors={"x": x, "y": y},
-        )
-        for y in GRID_Y
-        for x in GRID_X
-    ]
+class _Shipped(Mapping[str, "Campaign"]):
+    """The shipped campaigns by name, each file read on first use."""
+
+    def __init__(self) -> None:
+        self._loaded: dict[str, Campaign] = {}
+
+    def __getitem__(self, name: str) -> Campaign:
+        if name not in self._loaded:
+            path = shipped_campaigns()[name]
+            from bt_blind.experiments.campaignfile import load_campaign_file
+
+            self._loaded[name] = load_campaign_file(path)
+        return self._loaded[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(shipped_campaigns())
+
+    def __len__(self) -> int:
+        return len(shipped_campaigns())
 
 
-def _shapes() -> list[Config]:
-    configs = []
-    for obj in OBJECTS:
-        rotations = (0.0,) if obj == "can" else ROTATIONS
-        for rot in rotations:
-            configs.append(
-                Config(
-                    label=f"{obj} {_fmt_deg(rot)}",
-                    objects=(Placement(obj, 0.0, 0.6, rot),),
-                    factors={"object": obj, "rotation": rot},
-                )
-            )
-    return configs
-
-
-def _clutter(n: int) -> list[Config]:
-    positions = CLUTTER_POSITIONS[:n]
-    configs = []
-    for combo in itertools.permutations(OBJECTS, n):
-        configs.append(
-            Config(
-                label=" + ".join(combo),
-                objects=tuple(
-                    Placement(obj, x, y, 0.0) for obj, (x, y) in zip(combo, positions, strict=True)
-                ),
-                factors={"objects": list(combo)},
-            )
-        )
-    return configs
-
-
-def _baseline() -> list[Config]:
-    tables = {"empty": (), "one object": (Placement("can", 0.0, 0.6, 0.0),)}
-    configs = []
-    for table, objects in tables.items():
-        for method, tree in (("skin", None), ("end-effector only", BASELINE_TREE)):
-            configs.append(
-                Config(
-                    label=f"{table}, {method}",
-                    objects=objects,
-                    factors={"table": table, "method": method},
-                    tree=tree,
-                )
-            )
-    return configs
-
-
-CAMPAIGNS: dict[str, Campaign] = {
-    c.name: c
-    for c in (
-        Campaign(
-            "position-grid",
-            "the can on the 16 x 16 grid (x -0.30..0.30, y 0.30..0.90, 4 cm)",
-            _position_grid,
-            reps=5,
-        ),
-        Campaign(
-            "shapes",
-            "5 objects at (0, 0.6), rotations 90, 45, 0, -45, -90 deg (the can once)",
-            _shapes,
-            reps=10,
-        ),
-        Campaign(
-            "clutter-2",
-            "all 20 ordered pairs at (0.25, 0.75) and (-0.2, 0.55)",
-            lambda: _clutter(2),
-            reps=10,
-        ),
-        Campaign(
-            "clutter-3",
-            "all 60 ordered triples at (0.25, 0.75), (-0.2, 0.55) and (0, 0.6)",
-            lambda: _clutter(3),
-            reps=10,
-        ),
-        Campaign(
-            "baseline",
-            "empty table and one object, skin tree vs end-effector-only tree (rig times)",
-            _baseline,
-            reps=5,
-            max_time=BASELINE_TIME_LIMIT_S,
-        ),
-    )
-}
+#: The paper's campaigns, read from the shipped files ``campaigns/*.yaml``.
+CAMPAIGNS: Mapping[str, Campaign] = _Shipped()
 
 
 def get_campaign(name: str) -> Campaign:
-    """The named campaign, or a UsageError naming the choices (with a did-you-mean)."""
+    """A shipped campaign by name, or a campaign file's (a path ending ``.yaml``).
+
+    An unknown name is a UsageError naming the choices (with a did-you-mean).
+    """
+    if name.endswith((".yaml", ".yml")) or os.sep in name or "/" in name:
+        from bt_blind.experiments.campaignfile import load_campaign_file
+
+        return load_campaign_file(name)
     try:
         return CAMPAIGNS[name]
     except KeyError:

@@ -489,7 +489,8 @@ def _baseline_groups(rows: Sequence[dict]) -> dict[tuple[str, str], list[dict]]:
     groups: dict[tuple[str, str], list[dict]] = defaultdict(list)
     for r in rows:
         f = r.get("factors", {})
-        groups[(str(f.get("table")), str(f.get("method")))].append(r)
+        table = f.get("scene", f.get("table"))  # "table" in results before campaign files
+        groups[(str(table), str(f.get("method")))].append(r)
     return groups
 
 
@@ -567,6 +568,53 @@ def _summary_rows(by: dict[str, list[dict]]) -> list[list[str]]:
             ]
         )
     return out
+
+
+def _own_campaign_md(camp: str, rows: Sequence[dict]) -> str:
+    """A campaign of the user's own (a campaign file): one row per configuration, in run order."""
+    by_label: dict[str, list[dict]] = defaultdict(list)
+    for r in sorted(rows, key=lambda r: str(r.get("run_id"))):
+        by_label[str(r.get("label"))].append(r)
+    table = []
+    for label, group in by_label.items():
+        k, n = _objects(group)
+        lo, hi = wilson(k, n)
+        reasons = _reasons(group, top=1)
+        table.append(
+            [
+                label,
+                ", ".join(sorted({str(r.get("tree")) for r in group})),
+                str(len(group)),
+                f"{k}/{n}",
+                _pct(k / n) if n else "–",
+                f"{_pct(lo)} – {_pct(hi)}" if n else "–",
+                _mean_sd_str(_times(group)),
+                f"{reasons[0][0]} ({reasons[0][1]})" if reasons else "–",
+            ]
+        )
+    k, n = _objects(rows)
+    head = f"## Campaign {camp}\n\n{len(rows)} runs, {k} of {n} objects binned"
+    if n:
+        lo, hi = wilson(k, n)
+        head += f" ({_pct(k / n)}, 95 % CI {_pct(lo)} – {_pct(hi)})"
+    return (
+        head
+        + ".\n\n"
+        + _table(
+            [
+                "configuration",
+                "tree",
+                "runs",
+                "objects binned",
+                "success",
+                "95 % CI",
+                "rig s / run",
+                "most frequent failure",
+            ],
+            table,
+        )
+        + "\n"
+    )
 
 
 def _safety_cell(rows: Sequence[dict]) -> str:
@@ -703,6 +751,8 @@ def write_report(directory: str | Path) -> Path:
         + "\n"
     )
     parts.append(_other_figures(by) + "\n")
+    for camp in sorted(set(by) - set(PAPER) - {"baseline"}):
+        parts.append(_own_campaign_md(camp, by[camp]))
 
     figures: list[str] = []
     if by.get("position-grid"):

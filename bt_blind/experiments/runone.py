@@ -41,7 +41,10 @@ _RIGS: dict[str, Any] = {}
 
 
 def scene_for(spec: RunSpec) -> Any:
-    """The simulator scene of a spec: its objects under its seed, the default noise and faults.
+    """The simulator scene of a spec: its objects under its seed, its scene file's settings.
+
+    Without a scene file's settings (grids, permutations) the scene has the
+    simulator's default noise, faults and detector; ``spec.faults`` go over them.
 
     Placements are checked as ``--object`` ones are (off the table, on the
     base, in the basket, overlapping): a HardwareInputError names the run.
@@ -49,8 +52,13 @@ def scene_for(spec: RunSpec) -> Any:
     from hardware.sim import ObjectSpec, Scene
 
     objects = [ObjectSpec(p.type, (p.x, p.y), p.yaw_deg) for p in spec.objects]
+    settings = getattr(spec, "scene", None) or {}
     scene = Scene.from_objects(
-        objects, where=f"{spec.run_id} ({spec.label})", seed=spec.seed, name=spec.label
+        objects,
+        where=f"{spec.run_id} ({spec.label})",
+        seed=spec.seed,
+        name=spec.label,
+        **settings,
     )
     faults = getattr(spec, "faults", None)
     if faults:
@@ -184,7 +192,10 @@ def summarise(spec: RunSpec, run: Any, info: dict[str, Any], wall_s: float) -> d
         "overrides": spec.overrides,
         "max_time_s": spec.max_time,
         **({"faults": dict(spec.faults)} if getattr(spec, "faults", None) else {}),
-        "scene": {"objects": [p.to_json() for p in spec.objects]},
+        "scene": {
+            "objects": [p.to_json() for p in spec.objects],
+            **({"settings": spec.scene} if getattr(spec, "scene", None) else {}),
+        },
         "status": run.status,
         "reason": reason,
         "objects_total": total,

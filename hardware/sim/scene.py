@@ -39,7 +39,10 @@ __all__ = [
     "Scene",
     "load_scene",
     "parse_scene",
+    "parse_scene_node",
+    "parse_faults_node",
     "parse_object_spec",
+    "YamlDoc",
     "OBJECT_TYPES",
     "DEFAULT_NOISE",
     "DEFAULT_FAULTS",
@@ -254,7 +257,7 @@ def _check_placement(
 # --------------------------------------------------------------------------- files
 
 
-class _Doc:
+class YamlDoc:
     """A composed YAML document: values built by the safe loader, marks kept per node."""
 
     def __init__(self, text: str, path: str) -> None:
@@ -284,6 +287,17 @@ class _Doc:
             return self.loader.construct_object(node, deep=True)
         except yaml.YAMLError as exc:
             raise self.error(node, f"cannot read this value: {exc}") from None
+
+    def number(
+        self, node: yaml.Node, what: str, lo: float | None = None, hi: float | None = None
+    ) -> float:
+        """A finite number, within ``[lo, hi]`` when given; a located error otherwise."""
+        return _number(self, node, what, lo, hi)
+
+    @staticmethod
+    def kind(node: yaml.Node) -> str:
+        """What a node is, for error messages (``a mapping``, ``a list``, its text)."""
+        return _kind(node)
 
     def mapping(
         self, node: yaml.Node, what: str, keys: tuple[str, ...]
@@ -318,7 +332,7 @@ def _kind(node: yaml.Node) -> str:
 
 
 def _number(
-    doc: _Doc, node: yaml.Node, what: str, lo: float | None = None, hi: float | None = None
+    doc: YamlDoc, node: yaml.Node, what: str, lo: float | None = None, hi: float | None = None
 ) -> float:
     v = doc.value(node)
     if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(float(v)):
@@ -332,7 +346,7 @@ def _number(
 
 
 def _numbers(
-    doc: _Doc,
+    doc: YamlDoc,
     section: str,
     node: yaml.Node,
     defaults: dict[str, Any],
@@ -348,13 +362,24 @@ def _numbers(
 
 def parse_scene(text: str, path: str = "<scene>") -> Scene:
     """A :class:`Scene` from YAML text; errors name ``path`` with line and column."""
-    doc = _Doc(text, path)
+    doc = YamlDoc(text, path)
     if doc.root is None:
         raise HardwareInputError(
             "the scene file is empty (expected a mapping with 'objects:')", path, 1, 1
         )
-    top = doc.mapping(doc.root, "the scene", _TOP_KEYS)
-    kwargs: dict[str, Any] = {"source": path, "name": Path(path).stem}
+    return parse_scene_node(doc, doc.root, Path(path).stem)
+
+
+def parse_scene_node(doc: YamlDoc, node: yaml.Node, name: str) -> Scene:
+    """A :class:`Scene` from one mapping node of ``doc`` (a file's root or an inline scene).
+
+    Another file format that embeds scenes (a campaign file) composes its text
+    with :class:`YamlDoc` and hands each scene mapping here, so every mistake
+    is located in that file. ``name`` is used when the mapping has no ``name``.
+    """
+    path = doc.path
+    top = doc.mapping(node, "the scene", _TOP_KEYS)
+    kwargs: dict[str, Any] = {"source": path, "name": name}
     if "name" in top:
         v = doc.value(top["name"][1])
         if not isinstance(v, str) or not v:
@@ -411,7 +436,7 @@ def parse_scene(text: str, path: str = "<scene>") -> Scene:
     return Scene(**kwargs)
 
 
-def _object(doc: _Doc, node: yaml.Node, others: list[ObjectSpec]) -> ObjectSpec:
+def _object(doc: YamlDoc, node: yaml.Node, others: list[ObjectSpec]) -> ObjectSpec:
     m = doc.mapping(node, "an object", _OBJECT_KEYS)
     if "type" not in m:
         raise doc.error(node, "an object needs a 'type' (one of: " + ", ".join(OBJECT_TYPES) + ")")
@@ -438,7 +463,12 @@ def _object(doc: _Doc, node: yaml.Node, others: list[ObjectSpec]) -> ObjectSpec:
     return spec
 
 
-def _faults(doc: _Doc, node: yaml.Node) -> dict[str, Any]:
+def parse_faults_node(doc: YamlDoc, node: yaml.Node) -> dict[str, Any]:
+    """A ``faults:`` mapping of ``doc`` checked as a scene file's is (campaign files share it)."""
+    return _faults(doc, node)
+
+
+def _faults(doc: YamlDoc, node: yaml.Node) -> dict[str, Any]:
     from hardware.sim.skin import PAD_NAMES
 
     out: dict[str, Any] = {}
@@ -467,7 +497,7 @@ def _faults(doc: _Doc, node: yaml.Node) -> dict[str, Any]:
     return out
 
 
-def _detector(doc: _Doc, node: yaml.Node) -> dict[str, Any]:
+def _detector(doc: YamlDoc, node: yaml.Node) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for key, (_kn, vn) in doc.mapping(node, "detector", tuple(DEFAULT_DETECTOR)).items():
         if key == "kind":
