@@ -147,6 +147,10 @@ class LegRunner:
     clearances is raised until it can. Each change is reported through
     ``note(message, **data)`` (the behaviours turn it into an ``envelope``
     event), never made silently; the safety layer still refuses what is left.
+
+    ``on_guarded(leg, start, end, touched)`` is called when a guarded linear leg
+    ends: where it began and where the TCP was when it ended (the guard's pose
+    when the guard fired), so a behaviour can report the path it searched.
     """
 
     def __init__(
@@ -157,11 +161,14 @@ class LegRunner:
         *,
         timeout_factor: float = 10.0,
         note: Callable[..., Any] | None = None,
+        on_guarded: Callable[[Leg, Pose, Pose, bool], Any] | None = None,
     ):
         self.arm = arm
         self.clock = clock
         self.envelope = getattr(arm, "envelope", None)
         self.note = note
+        self.on_guarded = on_guarded
+        self._leg_start: Pose | None = None
         self._noted: set[str] = set()
         self.legs = list(legs)
         self.index = 0
@@ -278,15 +285,22 @@ class LegRunner:
                     f"{leg.label}: pose {np.round(leg.pose.xyz, 3).tolist()} is unreachable"
                 )
                 return False
-            here = self.arm.tcp_pose().xyz
+            start = self.arm.tcp_pose()
+            self._leg_start = start if leg.guard is not None else None
+            here = start.xyz
             dist = float(np.linalg.norm(leg.pose.xyz - here))
-            here_q = self.arm.tcp_pose().q
+            here_q = start.q
             turn = 2.0 * math.acos(min(1.0, abs(float(np.dot(here_q, leg.pose.q)))))
             dist = max(dist, 0.1 * turn)  # rotations count as 0.1 m per radian
             expected = dist / max(leg.speed, 1e-6) + 2.0 * leg.speed / max(leg.accel, 1e-6)
             self.cmd = self.arm.move_linear(leg.pose, leg.speed, leg.accel)
         self.deadline = now + self.timeout_factor * expected + 10.0
         return True
+
+    def _guarded_end(self, leg: Leg, end: Pose, touched: bool) -> None:
+        start, self._leg_start = self._leg_start, None
+        if self.on_guarded is not None and start is not None and leg.guard is not None:
+            self.on_guarded(leg, start, end, touched)
 
     def _skip(self) -> bool:
         self.index += 1
@@ -330,17 +344,20 @@ class LegRunner:
         if leg.guard is not None and leg.guard():
             self.guard_pose = self.arm.tcp_pose()
             self.guard_leg = leg
+            self._guarded_end(leg, self.guard_pose, True)
             self.arm.stop()
             self.stopping = True
             self.deadline = self.clock.now() + 5.0
             return "running"
         m = self.arm.motion()
         if m.error and m.command_id == self.cmd:
+            self._guarded_end(leg, self.arm.tcp_pose(), False)
             if leg.optional:
                 return self._next()
             self.error = f"{leg.label}: {m.error}"
             return "error"
         if m.command_id == self.cmd and not m.moving:
+            self._guarded_end(leg, self.arm.tcp_pose(), False)
             return self._next()
         if self.clock.now() > self.deadline:
             self.arm.stop()
@@ -368,12 +385,31 @@ class DrivesArm(BlindBehaviour):
     """
 
     def run_legs(self, legs: list[Leg]) -> LegRunner:
-        """A :class:`LegRunner` for ``legs`` on the rig's arm; its envelope notes become events."""
+        """A :class:`LegRunner` for ``legs`` on the rig's arm.
+
+        Its envelope notes become ``envelope`` events, and each guarded leg
+        labelled ``scan`` a ``scan`` event (the path searched, for the tick log
+        and ``bt-blind plot``).
+        """
         return LegRunner(
             self.rig.arm,
             self.rig.clock,
             legs,
             note=lambda message, **data: self.emit("envelope", message, **data),
+            on_guarded=self._scanned,
+        )
+
+    def _scanned(self, leg: Leg, start: Pose, end: Pose, touched: bool) -> None:
+        if leg.label != "scan":
+            return
+        a, b = start.xyz, end.xyz
+        self.emit(
+            "scan",
+            f"scanned ({a[0]:.3f}, {a[1]:.3f}) -> ({b[0]:.3f}, {b[1]:.3f}) at z {b[2]:.3f}: "
+            + ("contact" if touched else "no contact"),
+            start=[float(v) for v in a],
+            end=[float(v) for v in b],
+            touched=touched,
         )
 
     def setup(self, **kwargs: Any) -> None:

@@ -33,6 +33,7 @@ __all__ = ["main", "build_parser", "SUBCOMMAND_MODULES", "parse_sets", "run_obse
 SUBCOMMAND_MODULES: list[str] = [
     "bt_blind.cli_experiment",
     "bt_blind.cli_replay",
+    "bt_blind.cli_plot",
     "bt_blind.cli_rig",
     "bt_blind.cli_trees",
 ]
@@ -115,6 +116,12 @@ def run_observers(args: argparse.Namespace, out: TextIO) -> list[Any]:
 
         timing = next((o.timing for o in observers if getattr(o, "timing", None)), None)
         observers.append(TickLogger(args.log, timing=timing))
+    if getattr(args, "record", None):
+        from bt_blind.record import VideoRecorder, check_record_args
+
+        rig = "sim" if args.rig == "real" and args.dry_run else args.rig
+        check_record_args(args.record, args.fps, rig)
+        observers.append(VideoRecorder(args.record, args.fps))
     return observers
 
 
@@ -419,6 +426,18 @@ def _register_core(sub: Any) -> None:
         help="viewer: live (default on a terminal), plain (text lines), none",
     )
     p.add_argument("--log", metavar="FILE.jsonl", help="write a tick log for replay")
+    p.add_argument(
+        "--record",
+        metavar="FILE.mp4|FILE.gif",
+        help="record a headless video of the simulated run (rig time and running node as caption)",
+    )
+    p.add_argument(
+        "--fps",
+        type=float,
+        default=10.0,
+        metavar="N",
+        help="--record: frames per second of rig time (default 10; the video plays in rig time)",
+    )
     p.add_argument("--step", action="store_true", help="pause after every tick (Enter: tick, c, q)")
     p.add_argument(
         "--break",

@@ -114,6 +114,14 @@ def register(subparsers: Any) -> None:
         help="inject a simulator fault in every run, e.g. pad_dropout=0.05, ft_noise=0.8 "
         "(scene 'faults:' keys, docs/sim.md; repeatable)",
     )
+    p.add_argument(
+        "--logs",
+        choices=("none", "failed", "all"),
+        default="none",
+        help="keep the tick log of every run that did not bin every object (failed) or of "
+        "every run (all) in DIR/logs/, for bt-blind plot, replay and the report (default none: "
+        "logging costs about a fifth of the run's CPU)",
+    )
     p.set_defaults(func=cmd_experiment)
 
     r = subparsers.add_parser(
@@ -222,6 +230,15 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         _check_sim(specs)
     _check_trees(specs, overrides)
     out = args.out or os.path.join("results", campaign.name)
+    logs = getattr(args, "logs", "none")
+    if logs != "none":
+        from dataclasses import replace
+
+        folder = os.path.abspath(os.path.join(out, "logs"))
+        os.makedirs(folder, exist_ok=True)
+        specs = [
+            replace(s, log=os.path.join(folder, f"{s.run_id}.jsonl"), keep_log=logs) for s in specs
+        ]
     workers = _default_workers() if args.workers is None else args.workers
     if workers < 0:
         raise UsageError(f"--workers must be >= 0 (got {workers})")

@@ -7,9 +7,15 @@ documented in ``docs/tick-log.md``; its version is :data:`SCHEMA_VERSION`.
 Lines::
 
     {"type": "header", "schema": "bt_blind.ticklog", "version": 1, "tree": {...}, ...}
+    {"type": "truth", "tick": 0, "t": 0.0, "why": "start", "objects": [...]}   (simulation only)
     {"type": "tick", "tick": 1, "t": 0.02, "w": 0.0011, "status": {"0": "RUNNING"}, ...}
     ...
     {"type": "end", "status": "SUCCESS", "ticks": 812, ...}
+
+``truth`` lines hold the simulator's ground truth (objects' poses and outlines)
+at the start, after each tick on which the robot sensed or handled an object,
+and at the end. They are for the person reading the log, beside what the robot
+knew; they never reach the blackboard.
 
 Node ids are pre-order positions in the header's ``tree.nodes``.
 """
@@ -42,14 +48,25 @@ __all__ = [
 ]
 
 SCHEMA = "bt_blind.ticklog"
-#: The version this bt_blind writes.
-SCHEMA_VERSION = 1
+#: The version this bt_blind writes (2: ``truth`` lines).
+SCHEMA_VERSION = 2
 #: The oldest version this bt_blind reads (older ones are refused with a message).
 MIN_READABLE_VERSION = 1
 
 #: Upgraders from version N to N + 1, applied to each line of an older log when read.
-#: (Empty while version 1 is the only one; the next schema change adds ``{1: fn}``.)
-UPGRADERS: dict[int, Callable[[dict[str, Any]], dict[str, Any]]] = {}
+#: Version 2 only added ``truth`` lines, so a version-1 line reads unchanged.
+UPGRADERS: dict[int, Callable[[dict[str, Any]], dict[str, Any]]] = {1: lambda line: line}
+#: Event kinds after which a ``truth`` line records where the objects really are.
+TRUTH_AFTER = frozenset(
+    {
+        "skin_contact",
+        "ft_contact",
+        "object_localized",
+        "grasp_attempt",
+        "grasp_result",
+        "object_binned",
+    }
+)
 
 _PACKAGES = ("bt-blind", "py-trees", "numpy", "pybullet", "rich", "pyyaml", "ur-rtde")
 
@@ -143,6 +160,20 @@ class TickLogger:
         header.update(to_jsonable(self.header_extra))
         self._wall0 = time.perf_counter()
         self._write(header)
+        self._truth(runner, 0, "start")
+
+    def _truth(self, runner: Any, tick: int, why: str) -> None:
+        """A ``truth`` line, when the rig has a ground truth (the simulator does)."""
+        fn = getattr(runner.rig, "truth", None)
+        if not callable(fn):
+            return
+        try:
+            objects = to_jsonable(fn())
+        except Exception:  # the record must not end the run (a closed simulator, say)
+            return
+        self._write(
+            {"type": "truth", "tick": tick, "t": _rig_time(runner), "why": why, "objects": objects}
+        )
 
     def on_event(self, runner: Any, event: Any) -> None:
         """Keep the event for the current tick's line."""
@@ -168,10 +199,13 @@ class TickLogger:
             line["bb"] = bb
         if unset:
             line["unset"] = unset
+        touched = any(e.get("kind") in TRUTH_AFTER for e in self._events)
         if self._events:
             line["events"] = self._events
             self._events = []
         self._write(line)
+        if touched:
+            self._truth(runner, line["tick"], "touched")
 
     def on_finish(self, runner: Any, result: Any) -> None:
         """The end line (result, leftover events, timing) and close the file."""
@@ -199,6 +233,7 @@ class TickLogger:
             self._events = []
         if self.timing is not None and getattr(self.timing, "timing", None):
             end["timing"] = {str(i): t for i, t in self.timing.stats().items()}
+        self._truth(runner, self._ticks, "end")
         self._write(end)
         self.close()
 
@@ -221,6 +256,8 @@ class TickLog:
     spec: TreeSpec
     ticks: list[dict[str, Any]] = field(default_factory=list)
     end: dict[str, Any] | None = None
+    #: The simulator's ground-truth lines (``why``: start, touched, end), in order.
+    truth: list[dict[str, Any]] = field(default_factory=list)
     truncated: bool = False
     version: int = SCHEMA_VERSION
 
@@ -317,11 +354,15 @@ def read_log(path: str | Path) -> TickLog:
             log = TickLog(path=p, header=obj, spec=spec, version=version)
             continue
         assert log is not None
-        if not isinstance(obj, dict) or obj.get("type") not in ("tick", "end"):
-            raise _err(p, f"expected a tick or end line, got {str(obj)[:40]!r}", n, 1)
+        if not isinstance(obj, dict) or obj.get("type") not in ("tick", "end", "truth"):
+            raise _err(p, f"expected a tick, truth or end line, got {str(obj)[:40]!r}", n, 1)
         obj = _upgrade(obj, version)
         if obj["type"] == "end":
             log.end = obj
+        elif obj["type"] == "truth":
+            if not isinstance(obj.get("objects"), list):
+                raise _err(p, "truth line without a list of 'objects'", n, 1)
+            log.truth.append(obj)
         else:
             if not isinstance(obj.get("tick"), int) or not isinstance(obj.get("t"), (int, float)):
                 raise _err(p, "tick line without an integer 'tick' and a number 't'", n, 1)

@@ -351,6 +351,14 @@ class DryRunRig:
         """Close the simulator."""
         self.sim.close()
 
+    def truth(self) -> list[dict[str, Any]]:
+        """The simulator's ground truth (for the record, as :meth:`SimRig.truth`)."""
+        return self.sim.truth()
+
+    def render(self, width: int = 480, height: int = 360) -> Any:
+        """A picture of the simulated cell (as :meth:`SimRig.render`)."""
+        return self.sim.render(width, height)
+
     def info(self) -> dict:
         """The simulator's facts plus the safety log of the dry run."""
         info = dict(self.sim.info())

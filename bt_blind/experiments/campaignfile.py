@@ -66,7 +66,8 @@ _TOP_KEYS = (
 _GRID_KEYS = ("object", "x", "y", "yaw_deg", "label")
 _PERM_KEYS = ("objects", "positions")
 _TREE_KEYS = ("tree", "label")
-#: The scene settings a configuration keeps besides its objects (``Scene.to_dict`` keys).
+#: The scene settings a configuration keeps besides its objects (``Scene.to_dict`` keys),
+#: where they differ from the simulator's defaults.
 _SCENE_SETTINGS = ("friction", "noise", "faults", "detector", "rates", "placement_jitter")
 #: A grid label's default: the object, its position and its rotation.
 DEFAULT_GRID_LABEL = "{object} @ ({x:+.2f}, {y:.2f}) {yaw}"
@@ -270,7 +271,7 @@ class _Parser:
 
     def scenes(self, node: yaml.Node) -> list[tuple[yaml.Node, Config]]:
         """One configuration per scene: a file next to this one, or an inline mapping."""
-        from hardware.sim.scene import load_scene, parse_scene_node
+        from hardware.sim.scene import Scene, load_scene, parse_scene_node
 
         if not isinstance(node, yaml.SequenceNode):
             raise self.fail(node, "scenes must be a list of scene files or scene mappings")
@@ -284,9 +285,14 @@ class _Parser:
                 if not path.is_file():
                     raise self.fail(item, f"scene file '{rel}' not found (looked in {self.base})")
                 scene = self._located(load_scene, path)
-            settings = {k: v for k, v in scene.to_dict().items() if k in _SCENE_SETTINGS}
+            defaults = Scene().to_dict()
+            settings = {
+                k: v
+                for k, v in scene.to_dict().items()
+                if k in _SCENE_SETTINGS and v != defaults[k]
+            }
             objects = tuple(Placement(o.type, o.xy[0], o.xy[1], o.yaw_deg) for o in scene.objects)
-            cfg = Config(scene.name, objects, {"scene": scene.name}, scene=settings)
+            cfg = Config(scene.name, objects, {"scene": scene.name}, scene=settings or None)
             out.append((item, cfg))
         return out
 

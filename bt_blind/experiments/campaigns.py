@@ -126,6 +126,10 @@ class RunSpec:
     faults: dict[str, Any] = field(default_factory=dict)
     #: A scene file's settings besides its objects (None: the simulator's defaults).
     scene: dict[str, Any] | None = None
+    #: Where the worker writes the run's tick log (None: no log), and which logs it keeps:
+    #: ``failed`` (runs that did not bin every object) or ``all``.
+    log: str | None = None
+    keep_log: str = "failed"
 
     @property
     def run_id(self) -> str:

@@ -234,20 +234,44 @@ def run_spec(spec: RunSpec) -> dict[str, Any]:
         cpu0 = time.process_time()
         rig = _rig_for(spec)
         loaded = load_tree(spec.tree, overrides=dict(spec.overrides) or None)
-        runner = Runner(loaded, rig, rate_hz=spec.rate_hz, max_time=spec.max_time)
+        observers = []
+        if spec.log:
+            from bt_blind.ticklog import TickLogger
+
+            observers.append(TickLogger(spec.log, header_extra={"run_id": spec.run_id}))
+        runner = Runner(
+            loaded, rig, rate_hz=spec.rate_hz, max_time=spec.max_time, observers=observers
+        )
         try:
             run = runner.run()
         except HardwareError as e:
             info = _safe_info(rig)
             _discard_rig(spec.rig)
             run = runner.result if runner.result is not None else _FaultResult(runner, str(e))
-            return _with_cpu(summarise(spec, run, info, time.perf_counter() - t0), cpu0)
+            result = summarise(spec, run, info, time.perf_counter() - t0)
+            return _with_cpu(_kept_log(spec, result, observers), cpu0)
         finally:
             py_trees.blackboard.Blackboard.clear()
         info = _safe_info(rig)
         if spec.rig == "null":
             rig.close()
-        return _with_cpu(summarise(spec, run, info, time.perf_counter() - t0), cpu0)
+        result = summarise(spec, run, info, time.perf_counter() - t0)
+        return _with_cpu(_kept_log(spec, result, observers), cpu0)
+
+
+def _kept_log(spec: RunSpec, result: dict[str, Any], observers: list[Any]) -> dict[str, Any]:
+    """Close the run's tick log; keep it (``result["log"]``) when asked, else delete it."""
+    if not spec.log:
+        return result
+    for obs in observers:
+        obs.close()
+    cleared = result.get("status") == "SUCCESS" and result.get("success") in (1.0, None)
+    if spec.keep_log == "failed" and cleared:
+        with contextlib.suppress(OSError):
+            os.unlink(spec.log)
+        return result
+    result["log"] = spec.log
+    return result
 
 
 def _with_cpu(result: dict[str, Any], cpu0: float) -> dict[str, Any]:

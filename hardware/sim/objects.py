@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-__all__ = ["Part", "ObjectType", "OBJECT_TYPES", "spawn_object"]
+__all__ = ["Part", "ObjectType", "OBJECT_TYPES", "spawn_object", "object_outline"]
 
 
 @dataclass(frozen=True)
@@ -144,6 +144,74 @@ OBJECT_TYPES: dict[str, ObjectType] = {
         rgba=(0.92, 0.92, 0.95, 1.0),
     ),
 }
+
+
+def _hull(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    """The convex hull of 2-D points, counter-clockwise (Andrew's monotone chain)."""
+    pts = sorted(set(points))
+    if len(pts) <= 2:
+        return pts
+
+    def cross(o: tuple[float, float], a: tuple[float, float], b: tuple[float, float]) -> float:
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    lower: list[tuple[float, float]] = []
+    upper: list[tuple[float, float]] = []
+    for p in pts:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
+            lower.pop()
+        lower.append(p)
+    for p in reversed(pts):
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
+            upper.pop()
+        upper.append(p)
+    return lower[:-1] + upper[:-1]
+
+
+def object_outline(
+    otype: ObjectType,
+    com_position: tuple[float, float, float],
+    quat: tuple[float, float, float, float],
+    segments: int = 24,
+) -> list[tuple[float, float]]:
+    """The object's outline seen from above: the convex hull of its parts' projections.
+
+    ``com_position`` and ``quat`` are the body's pose as PyBullet gives it (its
+    frame at the centre of mass). Cylinders are sampled at ``segments`` points
+    around each end; a tipped object's outline is its shadow on the table.
+    """
+    x, y, z, w = quat
+    rot = (
+        (1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)),
+        (2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)),
+    )
+    com = otype.com
+    points: list[tuple[float, float]] = []
+    for part in otype.parts:
+        cx, cy, cz = (part.offset[i] - com[i] for i in range(3))
+        if part.kind == "box":
+            hx, hy, hz = part.dims
+            local = [
+                (cx + sx * hx, cy + sy * hy, cz + sz * hz)
+                for sx in (-1, 1)
+                for sy in (-1, 1)
+                for sz in (-1, 1)
+            ]
+        else:
+            r, h = part.dims
+            local = [
+                (cx + r * math.cos(a), cy + r * math.sin(a), cz + sz * h / 2.0)
+                for a in (2 * math.pi * k / segments for k in range(segments))
+                for sz in (-1, 1)
+            ]
+        for lx, ly, lz in local:
+            points.append(
+                (
+                    com_position[0] + rot[0][0] * lx + rot[0][1] * ly + rot[0][2] * lz,
+                    com_position[1] + rot[1][0] * lx + rot[1][1] * ly + rot[1][2] * lz,
+                )
+            )
+    return _hull(points)
 
 
 def spawn_object(

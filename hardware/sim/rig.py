@@ -32,10 +32,10 @@ from hardware.clock import SimClock
 from hardware.interfaces import RigFault, Workspace
 from hardware.safety import Envelope, SafeArm, SafetyLimits, tool_matrix
 from hardware.sim import gripper as G
-from hardware.sim.arena import BASKET, TABLE, build_arena
+from hardware.sim.arena import BASKET, ROBOT_BASE_RADIUS, TABLE, build_arena
 from hardware.sim.ft import SimForceTorque
 from hardware.sim.gripper import SimGripper
-from hardware.sim.objects import OBJECT_TYPES, spawn_object
+from hardware.sim.objects import OBJECT_TYPES, object_outline, spawn_object
 from hardware.sim.robot import FINGER_JOINTS, TOOL_LINK, SimArm, build_robot
 from hardware.sim.scene import Scene
 from hardware.sim.skin import PAD_LINKS, PADS, SimSkin
@@ -52,6 +52,14 @@ __all__ = [
 
 #: Home: elbow up, tool pointing down above the table in front of the robot.
 HOME_Q = (-math.pi / 2, -1.9, 1.9, -1.571, -1.571, 0.0)
+
+
+#: The recording camera (``render``): behind and above the table's far right corner.
+CAMERA_EYE = (1.7, -0.9, 1.6)
+CAMERA_TARGET = (0.0, 0.55, 0.15)
+CAMERA_FOV_DEG = 50.0
+#: The arm's colour in recordings (a grey-blue that stands out from the white table).
+ARM_RGBA = (0.45, 0.52, 0.62, 1.0)
 
 
 def stretched_q(pan: float = 0.0, tilt: float = 0.5, elbow: float = 0.10) -> tuple[float, ...]:
@@ -441,6 +449,64 @@ class SimRig:
             )
         return out
 
+    def render(self, width: int = 480, height: int = 360) -> np.ndarray:
+        """An RGB picture of the cell (``height x width x 3``, uint8), with no display needed.
+
+        PyBullet's software renderer (TinyRenderer) draws the collision
+        shapes from a fixed camera behind the table's far corner; objects get
+        their colours. For ``bt-blind run --record``; never read by behaviours.
+        """
+        p, c = self._p, self._client
+        if getattr(self, "_painted", None) is not self.scene:
+            for otype, body in self._objects:
+                p.changeVisualShape(
+                    body, -1, rgbaColor=list(OBJECT_TYPES[otype].rgba), physicsClientId=c
+                )
+            arm = self.robot.body
+            for link in range(-1, p.getNumJoints(arm, physicsClientId=c)):
+                p.changeVisualShape(arm, link, rgbaColor=list(ARM_RGBA), physicsClientId=c)
+            self._painted = self.scene
+        view = p.computeViewMatrix(
+            cameraEyePosition=list(CAMERA_EYE),
+            cameraTargetPosition=list(CAMERA_TARGET),
+            cameraUpVector=[0.0, 0.0, 1.0],
+        )
+        proj = p.computeProjectionMatrixFOV(CAMERA_FOV_DEG, width / height, 0.05, 10.0)
+        w, h, rgba, _depth, _seg = p.getCameraImage(
+            int(width),
+            int(height),
+            view,
+            proj,
+            renderer=p.ER_TINY_RENDERER,
+            physicsClientId=c,
+        )
+        return np.asarray(rgba, dtype=np.uint8).reshape(h, w, 4)[:, :, :3].copy()
+
+    def truth(self) -> list[dict[str, Any]]:
+        """Ground truth for the record (tick log ``truth`` lines, plots), never for behaviours.
+
+        Each object: ``type``, ``xy`` (centre of mass over the table), ``z``,
+        ``yaw_deg`` (about the vertical), ``tilt_deg``, ``in_bin`` and its
+        ``outline`` seen from above (a counter-clockwise polygon, metres).
+        """
+        out = []
+        for pose, (otype, _body) in zip(self.object_poses(), self._objects, strict=True):
+            x, y, z, w = pose["quat"]
+            yaw = math.degrees(math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
+            outline = object_outline(OBJECT_TYPES[otype], pose["position"], pose["quat"])
+            out.append(
+                {
+                    "type": otype,
+                    "xy": [round(pose["position"][0], 5), round(pose["position"][1], 5)],
+                    "z": round(pose["position"][2], 5),
+                    "yaw_deg": round(yaw, 2),
+                    "tilt_deg": round(pose["tilt_deg"], 2),
+                    "in_bin": pose["in_bin"],
+                    "outline": [[round(a, 5), round(b, 5)] for a, b in outline],
+                }
+            )
+        return out
+
     def safety_summary(self) -> dict[str, Any]:
         """The safety layer's counts and violations this run (``enabled`` False without one)."""
         if isinstance(self.arm, SafeArm):
@@ -465,6 +531,11 @@ class SimRig:
                 }
                 for o in poses
             ],
+            "arena": {
+                "table": {"x_range": list(TABLE.x_range), "y_range": list(TABLE.y_range)},
+                "basket": {"center": list(BASKET.center), "inner": list(BASKET.inner)},
+                "base_radius": ROBOT_BASE_RADIUS,
+            },
             "physics_hz": self._hz,
             "substeps": self._steps,
             "safety": self.safety_summary(),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -233,3 +234,54 @@ def _close_rigs():
     from bt_blind.experiments.runone import close_worker_rigs
 
     close_worker_rigs()
+
+
+def test_logs_of_failed_runs_are_kept_and_plotted_others_get_a_command(tmp_path):
+    """--logs failed keeps only the logs of runs that did not bin every object; the report
+    plots those, and for a run without a log gives the command that replays it tick for tick."""
+    path = _write(
+        tmp_path,
+        """\
+        name: quick
+        tree: clear_table
+        max_time: 20
+        scenes:
+          - {name: empty table, objects: []}
+          - {name: near can, objects: [{type: can, xy: [0.12, 0.68]}]}
+        """,
+    )
+    out = tmp_path / "out"
+    res = _cli("experiment", str(path), "--workers", "0", "--logs", "failed", "--out", str(out))
+    assert res.returncode == 0, res.stderr
+    rows = {r["label"]: r for r in read_results(out / "results.jsonl")}
+    # The empty table's sweep is cut at 20 s too (TIMEOUT): a failed run, its log kept.
+    assert rows["near can"]["status"] == "TIMEOUT" and Path(rows["near can"]["log"]).is_file()
+    assert sorted(p.name for p in (out / "logs").iterdir()) == [
+        f"{r['run_id']}.jsonl" for r in sorted(rows.values(), key=lambda r: r["run_id"])
+    ]
+    assert _cli("report", str(out)).returncode == 0
+    report = (out / "report.md").read_text()
+    assert (
+        "[plot](plots/quick-00001.png)" in report and (out / "plots" / "quick-00001.png").is_file()
+    )
+    # Without logs: the report's command runs the same run again, to the tick.
+    plain = tmp_path / "plain"
+    res = _cli("experiment", str(path), "--workers", "0", "--limit", "2", "--out", str(plain))
+    assert res.returncode == 0, res.stderr
+    assert not (plain / "logs").exists()
+    assert _cli("report", str(plain)).returncode == 0
+    report = (plain / "report.md").read_text()
+    line = next(x for x in report.splitlines() if x.startswith("| quick-00001 "))
+    cmd = line.split("`")[1]
+    assert cmd.startswith("bt-blind run clear_table --object can:0.12,0.68,0 --seed ")
+    args = cmd.split()[1:]  # after 'bt-blind'
+    again = _cli(*args, "--viz", "none", "--json", cwd=tmp_path)
+    assert again.returncode in (0, 1), again.stderr
+    got = json.loads(again.stdout.strip().splitlines()[-1])
+    stored = read_results(plain / "results.jsonl")[1]
+    assert (got["ticks"], got["rig_time_s"], got["status"]) == (
+        stored["ticks"],
+        stored["rig_time_s"],
+        stored["status"],
+    )
+    assert (tmp_path / "quick-00001.jsonl").is_file()

@@ -15,7 +15,8 @@ ROOT = Path(__file__).resolve().parents[2]
 @pytest.mark.parametrize("path", sorted((ROOT / "scenes").glob("*.yaml")), ids=lambda p: p.name)
 def test_shipped_scenes_load(path: Path) -> None:
     scene = load_scene(path)
-    assert scene.objects, "every shipped scene places at least one object"
+    if path.name != "empty.yaml":
+        assert scene.objects, "every shipped scene but the empty table places an object"
     assert scene.source == str(path)
 
 
@@ -112,3 +113,26 @@ def test_placement_jitter_defaults_and_errors() -> None:
     assert (e.line, e.col) == (2, 24) and "placement_jitter.xy must be at most" in e.message
     e = _error("objects: []\nplacement_jitter: {yaw: 1}\n")
     assert e.line == 2 and "unknown key 'yaw'" in e.message
+
+
+def test_object_outlines_seen_from_above():
+    """The ground-truth outline (tick log truth lines, plots) is the shadow of the object's parts."""
+    import math
+
+    from hardware.sim.objects import OBJECT_TYPES, object_outline
+
+    can = OBJECT_TYPES["can"]
+    com = (0.1, 0.6, can.com[2])
+    ring = object_outline(can, com, (0.0, 0.0, 0.0, 1.0))
+    radii = [math.hypot(x - 0.1, y - 0.6) for x, y in ring]
+    assert len(ring) == 24 and all(abs(r - 0.051) < 1e-9 for r in radii)
+    block = OBJECT_TYPES["block"]
+    s = math.sin(math.radians(22.5))
+    turned = object_outline(block, (0.0, 0.6, 0.1), (0.0, 0.0, s, math.cos(math.radians(22.5))))
+    assert len(turned) == 4  # a box turned 45 deg about z: a square with corners on the axes
+    assert max(abs(x) for x, _ in turned) == pytest.approx(0.0425 * math.sqrt(2))
+    # Tipped over onto its side (90 deg about x): the shadow is the block's length.
+    t = math.sin(math.radians(45.0))
+    lying = object_outline(block, (0.0, 0.6, 0.0425), (t, 0.0, 0.0, t))
+    ys = [y for _, y in lying]
+    assert max(ys) - min(ys) == pytest.approx(0.20)

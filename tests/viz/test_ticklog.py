@@ -117,7 +117,7 @@ def test_bad_logs_give_located_errors(tmp_path):
 @pytest.mark.parametrize(
     ("version", "message"),
     [
-        (0, r"version 0 is too old: this bt_blind reads versions 1\.\.1"),
+        (0, rf"version 0 is too old: this bt_blind reads versions 1\.\.{SCHEMA_VERSION}"),
         (SCHEMA_VERSION + 1, r"newer than this bt_blind reads .* upgrade bt_blind"),
     ],
 )

@@ -1,0 +1,3 @@
+# The empty table: no objects (the baseline's empty-table runs).
+name: empty
+objects: []

@@ -1,0 +1,145 @@
+"""Pictures of a run: ground-truth lines in the tick log, ``bt-blind plot`` and ``--record`` video."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from bt_blind.loader import load_tree
+from bt_blind.plot import plot_run, run_items
+from bt_blind.runner import Runner
+from bt_blind.ticklog import TickLogger, read_log
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def _cli(*args: str, cwd: Path = REPO) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "bt_blind", *args],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=280,
+        env={**os.environ, "COLUMNS": "120"},
+    )
+
+
+@pytest.fixture(scope="module")
+def can_log(tmp_path_factory) -> Path:
+    """The paper's tree on the default scene up to its first grasp (70 s of rig time), logged."""
+    from hardware.sim import Scene, SimRig
+
+    path = tmp_path_factory.mktemp("plot") / "run.jsonl"
+    with SimRig(Scene.default()) as rig:
+        Runner(load_tree("clear_table"), rig, max_time=70.0, observers=[TickLogger(path)]).run()
+    return path
+
+
+def test_the_log_holds_what_the_plot_needs(can_log):
+    log = read_log(can_log)
+    items = run_items(log)
+    assert [f["pad"] for f in items["footprints"]] == ["upper_arm_bottom"]
+    # The lines ran empty until one met the can (p1), then the orthogonal probe met it (p2).
+    touched = [s["touched"] for s in items["scans"]]
+    assert len(touched) >= 3 and touched[-2:] == [True, True] and not any(touched[:-2])
+    assert len(items["contacts"]) == 2  # p1 on a scan line, p2 on the orthogonal probe
+    assert len(items["centres"]) == 1 and len(items["grasps"]) == 1
+    assert items["grasps"][0]["success"] is True
+    # Ground truth: at the start, after each touch, at the end; never on the blackboard.
+    whys = [t["why"] for t in log.truth]
+    assert whys[0] == "start" and whys[-1] == "end" and "touched" in whys
+    can = log.truth[0]["objects"][0]
+    assert can["type"] == "can" and np.hypot(can["xy"][0], can["xy"][1] - 0.6) < 0.01
+    assert all("truth" not in json.dumps(line.get("bb", {})) for line in log.ticks)
+    # The estimate the robot made is within a centimetre of where the can stood.
+    est = np.asarray(items["centres"][0]["center"])
+    assert np.linalg.norm(est - np.asarray(can["xy"])) < 0.03
+
+
+def test_plot_writes_a_picture(can_log, tmp_path):
+    out = plot_run(read_log(can_log), tmp_path / "run.png")
+    with Image.open(out) as img:
+        assert img.size[0] > 600 and img.size[1] > 600
+        pixels = np.asarray(img.convert("RGB"), dtype=float)
+    assert pixels.std() > 10  # something is drawn
+
+
+def test_plot_cli_default_output_and_a_cut_log(can_log, tmp_path):
+    log = tmp_path / "run.jsonl"
+    log.write_text(can_log.read_text())
+    res = _cli("plot", str(log))
+    assert res.returncode == 0, res.stderr
+    assert (tmp_path / "run.png").is_file() and "wrote" in res.stdout
+    # A run killed while writing: the last line cut mid-way is drawn without it, and said.
+    lines = can_log.read_text().splitlines(keepends=True)
+    cut = tmp_path / "cut.jsonl"
+    cut.write_text("".join(lines[:1000]) + lines[1000][:25])
+    res = _cli("plot", str(cut), "-o", str(tmp_path / "cut.png"))
+    assert res.returncode == 0 and (tmp_path / "cut.png").is_file()
+    assert res.stderr.strip() == (
+        f"{cut}:1001:1: warning: the last line was cut short (the run was killed); "
+        "drawing the lines before it"
+    )
+    # A line broken in the middle of the file is not a tick log: located, one line, exit 2.
+    bad = tmp_path / "bad.jsonl"
+    bad.write_text("".join(lines[:10]) + lines[10][:25] + "\n" + "".join(lines[11:20]))
+    res = _cli("plot", str(bad))
+    assert res.returncode == 2
+    assert len(res.stderr.strip().splitlines()) == 1 and f"{bad}:11:" in res.stderr
+    res = _cli("plot", str(log), "-o", str(tmp_path / "run.svg"))
+    assert res.returncode == 2 and "ending in .png" in res.stderr
+
+
+def test_a_version_1_log_without_truth_still_reads(can_log, tmp_path):
+    lines = [json.loads(x) for x in can_log.read_text().splitlines()]
+    lines[0]["version"] = 1
+    old = tmp_path / "v1.jsonl"
+    old.write_text("".join(json.dumps(x) + "\n" for x in lines if x["type"] != "truth"))
+    log = read_log(old)
+    assert log.truth == [] and log.complete and log.version == 1
+    assert run_items(log)["grasps"]
+
+
+def test_record_gif_and_mp4_in_rig_time(tmp_path):
+    gif = tmp_path / "run.gif"
+    res = _cli(
+        "run", "clear_table", "--viz", "none", "--max-time", "4", "--record", str(gif), "--fps", "5"
+    )
+    assert res.returncode in (0, 1), res.stderr  # a 4 s run times out: exit 1
+    with Image.open(gif) as img:
+        assert img.n_frames == 4 * 5 + 1 + 1  # t = 0, 0.2, ..., 4.0, and the end frame
+        img.seek(3)
+        frame = np.asarray(img.convert("RGB"))
+    assert frame.shape == (240, 320, 3) and frame[20:].std() > 5
+    mp4 = tmp_path / "run.mp4"
+    res = _cli("run", "clear_table", "--viz", "none", "--max-time", "2", "--record", str(mp4))
+    assert res.returncode in (0, 1), res.stderr
+    import imageio_ffmpeg
+
+    reader = imageio_ffmpeg.read_frames(str(mp4))
+    meta = next(reader)
+    frames = list(reader)
+    assert tuple(meta["size"]) == (480, 360) and meta["fps"] == 10
+    assert len(frames) == 2 * 10 + 1 + 1
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--record", "x.avi"], "must end in .mp4 or .gif"),
+        (["--record", "x.gif", "--fps", "0"], "--fps must be in (0, 60]"),
+        (["--record", "x.gif", "--rig", "null"], "needs a simulated rig"),
+        (["--record", "/no/such/folder/x.gif"], "no such folder"),
+    ],
+)
+def test_record_refuses_what_it_cannot_record(tmp_path, args, message):
+    res = _cli("run", "clear_table", "--viz", "none", *args, cwd=tmp_path)
+    assert res.returncode == 2
+    assert message in res.stderr and len(res.stderr.strip().splitlines()) == 1
