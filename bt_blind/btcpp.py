@@ -12,7 +12,10 @@ own node library where it has the same semantics:
   ``success_is_failure`` ``ForceFailure``;
 * every other decorator keeps its name and its arguments, declared in the model as a
   ``Decorator``; every behaviour is an ``Action`` whose parameters are input ports with
-  their values and whose ports are mapped to blackboard entries (``{key}``).
+  their values and whose ports are mapped to blackboard entries (``{key}``);
+* a behaviour whose name is one of BehaviorTree.CPP's built-in nodes (our ``SetBlackboard``
+  has other ports than its ``SetBlackboard``) is written ``BtBlind`` + its name, so that
+  Groot2 does not read it as the built-in.
 
 Subtrees are inlined as the loader builds them (their namespaced keys say where they came
 from). The XML describes the structure for viewing and editing; it is not run by
@@ -28,12 +31,24 @@ from typing import Any
 from bt_blind.loader import LoadedTree, NodeInfo
 from bt_blind.registry import Registry
 
-__all__ = ["to_btcpp_xml"]
+__all__ = ["to_btcpp_xml", "BTCPP_BUILTINS", "BUILTIN_PREFIX"]
 
 _MEMORY = {
     "sequence": ("Sequence", "ReactiveSequence"),
     "selector": ("Fallback", "ReactiveFallback"),
 }
+#: BehaviorTree.CPP 4's built-in node IDs (its ``BehaviorTreeFactory`` registers them all).
+BTCPP_BUILTINS = frozenset(
+    """AlwaysFailure AlwaysSuccess Script ScriptCondition SetBlackboard UnsetBlackboard Sleep
+    Sequence SequenceWithMemory ReactiveSequence Fallback ReactiveFallback Parallel ParallelAll
+    IfThenElse WhileDoElse Switch2 Switch3 Switch4 Switch5 Switch6 Inverter ForceSuccess
+    ForceFailure Repeat RetryUntilSuccessful KeepRunningUntilFailure Delay Timeout RunOnce
+    Precondition SkipUnlessUpdated WaitValueUpdate LoopInt LoopBool LoopDouble LoopString
+    EntryUpdated SubTree""".split()
+)
+#: The prefix of a behaviour whose name is a built-in's.
+BUILTIN_PREFIX = "BtBlind"
+
 _SAME = {
     "inverter": "Inverter",
     "failure_is_success": "ForceSuccess",
@@ -61,7 +76,8 @@ def _element(node: NodeInfo, n_children: int) -> tuple[str, dict[str, str]]:
     if node.kind == "behaviour":
         attrs.update({k: _text(v) for k, v in p.items() if v is not None})
         attrs.update({port: _key(key) for port, key in node.ports.items()})
-        return node.type_name, attrs
+        tag = node.type_name
+        return (BUILTIN_PREFIX + tag if tag in BTCPP_BUILTINS else tag), attrs
     if node.kind in _MEMORY:
         tag = _MEMORY[node.kind][0 if p.get("memory", True) else 1]
         return tag, attrs
@@ -115,12 +131,13 @@ def to_btcpp_xml(tree: LoadedTree, registry: Registry | None = None) -> str:
     model = ET.SubElement(root, "TreeNodesModel")
     for tag, (kind, node) in sorted(custom.items()):
         el = ET.SubElement(model, kind, ID=tag)
-        if kind != "Action" or tag not in reg:
+        name = tag.removeprefix(BUILTIN_PREFIX) if kind == "Action" else tag
+        if kind != "Action" or name not in reg:
             for k in node.params:
                 if k != "name":
                     ET.SubElement(el, "input_port", name=k)
             continue
-        d = reg.describe(tag)
+        d = reg.describe(name)
         if d.get("doc"):
             el.set("_description", d["doc"])
         for pname, info in d["params"].items():

@@ -56,3 +56,19 @@ def test_the_paper_tree_maps_to_btcpp_nodes_and_ports(capsys) -> None:
     ports = {p.get("name"): p for p in model}
     assert ports["footprint"].tag == "input_port" and ports["footprint"].get("type") == "Footprint"
     assert ports["p1"].tag == "output_port" and ports["scan_speed"].get("default") == "0.08"
+
+
+def test_a_behaviour_named_like_a_builtin_is_not_read_as_the_builtin() -> None:
+    """Our SetBlackboard (a 'key' output, value/overwrite params) is not BT.CPP's SetBlackboard."""
+    from bt_blind.btcpp import BTCPP_BUILTINS
+
+    tree = load_tree("examples/hello")
+    doc = ET.fromstring(to_btcpp_xml(tree))
+    bt = doc.find("BehaviorTree")
+    assert bt.find(".//SetBlackboard") is None
+    node = bt.find(".//BtBlindSetBlackboard")
+    assert node is not None and node.get("key", "").startswith("{")
+    model = doc.find("TreeNodesModel/Action[@ID='BtBlindSetBlackboard']")
+    assert {p.get("name") for p in model} >= {"value", "key"}
+    models = {e.get("ID") for e in doc.find("TreeNodesModel")}
+    assert not models & BTCPP_BUILTINS  # no model redefines a built-in
