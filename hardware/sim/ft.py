@@ -75,18 +75,28 @@ class SimForceTorque:
 
         None when no contact touches the tool.
         """
-        w = None
-        origin = None
+        # Plain float arithmetic: a handful of 3-vectors per substep, where numpy's
+        # per-call overhead cost more than the sums (the same operations, in order).
+        w: list[float] | None = None
+        ox = oy = oz = 0.0
         for c in contacts:
             if c[3] not in self._tool:
                 continue
-            if origin is None:
-                origin = self._flange()[:3, 3]
-                w = np.zeros(6)
-            f = c[9] * np.asarray(c[7]) + c[10] * np.asarray(c[11]) + c[12] * np.asarray(c[13])
-            w[:3] += f
-            w[3:] += np.cross(np.asarray(c[5]) - origin, f)
-        return w
+            if w is None:
+                ox, oy, oz = (float(v) for v in self._flange()[:3, 3])
+                w = [0.0] * 6
+            fn, n, f1, l1, f2, l2 = c[9], c[7], c[10], c[11], c[12], c[13]
+            fx = fn * n[0] + f1 * l1[0] + f2 * l2[0]
+            fy = fn * n[1] + f1 * l1[1] + f2 * l2[1]
+            fz = fn * n[2] + f1 * l1[2] + f2 * l2[2]
+            rx, ry, rz = c[5][0] - ox, c[5][1] - oy, c[5][2] - oz
+            w[0] += fx
+            w[1] += fy
+            w[2] += fz
+            w[3] += ry * fz - rz * fy
+            w[4] += rz * fx - rx * fz
+            w[5] += rx * fy - ry * fx
+        return None if w is None else np.array(w)
 
     def accumulate(self, contacts: tuple) -> None:
         """Add one substep's tool contacts (called only for substeps with contacts, and once

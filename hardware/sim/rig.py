@@ -243,6 +243,7 @@ class SimRig:
         self._skin_n = 0
         self._ft_n = 0
         self.raw_arm = SimArm(p, c, self.robot, self.clock.now)
+        self._link_cache: dict[int, np.ndarray] = {}
         self.skin = SimSkin(
             {name: self.robot.link_index[name] for name in PAD_LINKS},
             self._link_matrix,
@@ -251,6 +252,7 @@ class SimRig:
             scene.detector,
             scene.faults,
             self.clock.now,
+            link_inverse=self._link_inverse,
         )
         self.skin.set_period(1.0 / float(rates["skin_hz"]))
         self.ft = SimForceTorque(
@@ -277,6 +279,7 @@ class SimRig:
         for _ in range(int(0.25 * self._hz)):
             p.stepSimulation(physicsClientId=c)
         self.raw_arm.reset()
+        self._link_cache.clear()
 
     def _set_solver(self, fine: bool) -> None:
         """More solver iterations while the fingers touch an object (a grasp needs them to
@@ -288,6 +291,26 @@ class SimRig:
         )
 
     def _link_matrix(self, link: int) -> np.ndarray:
+        """A robot link's world frame (4x4) at the current substep, read once per substep.
+
+        Skin, F/T and the pad footprints all ask for link frames; the physics
+        step clears the cache (``_link_cache``), so each link is read from
+        PyBullet at most once between two steps whoever asks.
+        """
+        T = self._link_cache.get(link)
+        if T is None:
+            T = self._link_cache[link] = self._read_link(link)
+        return T
+
+    def _link_inverse(self, link: int) -> np.ndarray:
+        """The inverse of :meth:`_link_matrix` (world to link), cached alike."""
+        key = -1000 - link
+        T = self._link_cache.get(key)
+        if T is None:
+            T = self._link_cache[key] = np.linalg.inv(self._link_matrix(link))
+        return T
+
+    def _read_link(self, link: int) -> np.ndarray:
         s = self._p.getLinkState(self.robot.body, link, physicsClientId=self._client)
         pos, quat = s[4], s[5]
         x, y, z, w = quat
@@ -317,12 +340,14 @@ class SimRig:
         arm, skin, ft, grip = self.raw_arm, self.skin, self.ft, self.gripper
         steps, had = self._steps, self._had_contacts
         skin_n, ft_n = self._skin_n, self._ft_n
+        links = self._link_cache
         try:
             while steps < target:
                 steps += 1
                 t_next = steps * h
                 arm.control(t_next)
                 p.stepSimulation(physicsClientId=c)
+                links.clear()
                 contacts = p.getContactPoints(bodyA=body, physicsClientId=c)
                 if contacts or had:
                     skin.accumulate(contacts)

@@ -142,7 +142,8 @@ class SimSkin:
 
     The rig feeds it the robot's contact points every physics substep
     (:meth:`accumulate`) and asks for a sample at the skin rate (:meth:`sample`).
-    ``link_pose(link_index)`` returns a link's world frame as a 4x4 matrix.
+    ``link_pose(link_index)`` returns a link's world frame as a 4x4 matrix and
+    ``link_inverse`` its inverse (the rig caches both per substep).
     """
 
     def __init__(
@@ -154,8 +155,10 @@ class SimSkin:
         detector: dict,
         faults: dict,
         clock: Callable[[], float],
+        link_inverse: Callable[[int], np.ndarray] | None = None,
     ) -> None:
         self._link_pose = link_pose
+        self._link_inverse = link_inverse or (lambda link: np.linalg.inv(link_pose(link)))
         self._footprints: list[Footprint] | None = None
         self._box_half = np.array([(p.size[0] / 2, p.size[1] / 2, p.thickness / 2) for p in PADS])
         self._now = clock
@@ -211,16 +214,12 @@ class SimSkin:
                 self._any_now = False
             return
         f = np.zeros(len(PADS))
-        poses: dict[int, np.ndarray] = {}
         for c in contacts:
             link = c[3]
             pads = self._by_link.get(link)
             if pads is None:
                 continue
-            T = poses.get(link)
-            if T is None:
-                T = np.linalg.inv(self._link_pose(link))
-                poses[link] = T
+            T = self._link_inverse(link)
             pl = T[:3, :3] @ np.asarray(c[5]) + T[:3, 3]
             best, best_d = -1, math.inf
             for i in pads:
