@@ -9,6 +9,7 @@ detected, and the object is moved to the bin.
 
 import math
 from dataclasses import dataclass, replace
+from enum import Enum
 from typing import Any, Literal
 
 import numpy as np
@@ -20,6 +21,8 @@ from behaviours.motion import (
     TRANSIT_SPEED,
     DrivesArm,
     Leg,
+    LegOutcome,
+    LegRole,
     LegRunner,
     _doc,
     action_leg,
@@ -27,10 +30,37 @@ from behaviours.motion import (
 from bt_blind.behaviour import Port, Status
 from hardware.interfaces import Pose, rotation_matrix
 
-__all__ = ["TryGraspLattice", "DropInBin", "BEHAVIOURS", "holds_object"]
+__all__ = [
+    "TryGraspLattice",
+    "DropInBin",
+    "BEHAVIOURS",
+    "holds_object",
+    "GraspPhase",
+    "DropStage",
+]
 
 
-_TRANSIT_LEGS = ("rise", "over pre-grasp", "to pre-grasp")
+class GraspPhase(Enum):
+    """Where a grasp attempt is: going to the object, lifting it, recovering, backing out."""
+
+    OVER = "over"
+    APPROACH = "approach"
+    LIFT = "lift"
+    FAILED = "failed"
+    BACKOUT = "backout"
+
+
+class DropStage(Enum):
+    """Where a drop is: rising, carrying tool-down or upright, releasing over the basket."""
+
+    RISE = "rise"
+    TOOL_DOWN = "tool_down"
+    UPRIGHT = "upright"
+    RELEASE = "release"
+
+
+#: The legs of a lattice attempt that only carry the open gripper to the pre-grasp pose.
+_TRANSIT_LEGS = (LegRole.RISE, LegRole.OVER, LegRole.PRE_GRASP_DOWN)
 
 
 def holds_object(gripper: Any, min_width: float) -> bool:
@@ -135,7 +165,7 @@ class TryGraspLattice(DrivesArm):
             (p.yaw_min_deg, p.yaw_max_deg, p.yaw_steps),
         )
         self.attempt = -1
-        self.phase = "approach"
+        self.phase = GraspPhase.APPROACH
         self.skipped = 0
         self.first = True
         self._next_attempt()
@@ -181,14 +211,23 @@ class TryGraspLattice(DrivesArm):
                     p.transit_speed,
                     p.accel,
                     label="rise",
+                    role=LegRole.RISE,
                 )
             )
             legs.append(
-                Leg(self._pose(pre, high, q), p.transit_speed, p.accel, label="over pre-grasp")
+                Leg(
+                    self._pose(pre, high, q),
+                    p.transit_speed,
+                    p.accel,
+                    label="over pre-grasp",
+                    role=LegRole.OVER,
+                )
             )
             self.first = False
         legs += [
-            Leg(pre_low, p.transit_speed, p.accel, label="to pre-grasp"),
+            Leg(
+                pre_low, p.transit_speed, p.accel, label="to pre-grasp", role=LegRole.PRE_GRASP_DOWN
+            ),
             action_leg(
                 lambda: g.move(g.max_width, p.force), "open", until=_not_busy(g), dwell=0.05
             ),
@@ -197,7 +236,7 @@ class TryGraspLattice(DrivesArm):
         ]
         self.target_pose = grasp
         self.pre_pose = pre_low
-        self.phase = "approach"
+        self.phase = GraspPhase.APPROACH
         self.emit(
             "grasp_attempt",
             f"grasp attempt {self.attempt + 1 - self.skipped} (lattice pose {self.attempt + 1})",
@@ -225,13 +264,13 @@ class TryGraspLattice(DrivesArm):
                     )
                 )
             r = self.runner.poll()
-            if r == "running":
+            if r is LegOutcome.RUNNING:
                 return Status.RUNNING
-            if r == "error":
+            if r is LegOutcome.ERROR:
                 self.emit("info", f"grasp attempt {self.attempt + 1}: {self.runner.error}")
                 leg = self.runner.current
-                backing_out = self.phase == "backout"
-                if backing_out or (leg is not None and leg.label in _TRANSIT_LEGS):
+                backing_out = self.phase is GraspPhase.BACKOUT
+                if backing_out or (leg is not None and leg.role in _TRANSIT_LEGS):
                     # Refused on the way (a wrist singularity, say): nothing was
                     # touched, it does not count as an attempt; the next pose
                     # starts with a rise from here.
@@ -239,21 +278,21 @@ class TryGraspLattice(DrivesArm):
                     self.first = True
                     self._next_attempt()
                     continue
-                self.phase = "failed"
-            if self.phase == "approach":
+                self.phase = GraspPhase.FAILED
+            if self.phase is GraspPhase.APPROACH:
                 ok = holds_object(g, p.min_width)
                 width = g.state().width
                 if ok:
                     here = self.rig.arm.tcp_pose()
                     up = here.with_position(here.xyz + [0.0, 0.0, p.lift])
-                    self.phase = "lift"
+                    self.phase = GraspPhase.LIFT
                     self.runner = self.run_legs(
                         [Leg(up, p.transit_speed, p.accel, label="lift")],
                     )
                     return Status.RUNNING
                 self.emit("grasp_result", "empty grasp", success=False, width=width)
-                self.phase = "failed"
-            if self.phase == "lift":
+                self.phase = GraspPhase.FAILED
+            if self.phase is GraspPhase.LIFT:
                 st = g.state()
                 if holds_object(g, p.min_width):
                     self.write("grasp_pose", self.target_pose)
@@ -264,12 +303,12 @@ class TryGraspLattice(DrivesArm):
                 self.emit(
                     "grasp_result", "object slipped while lifting", success=False, width=st.width
                 )
-                self.phase = "failed"
-            if self.phase == "failed":
+                self.phase = GraspPhase.FAILED
+            if self.phase is GraspPhase.FAILED:
                 # Open and back out along the approach, then the next pose.
                 here = self.rig.arm.tcp_pose()
                 back = here.xyz - np.r_[self._dir(), 0.0] * p.approach_distance
-                self.phase = "backout"
+                self.phase = GraspPhase.BACKOUT
                 self.runner = self.run_legs(
                     [
                         action_leg(
@@ -287,7 +326,7 @@ class TryGraspLattice(DrivesArm):
                     ],
                 )
                 continue
-            if self.phase == "backout":
+            if self.phase is GraspPhase.BACKOUT:
                 self._next_attempt()
                 continue
 
@@ -469,10 +508,10 @@ class DropInBin(DrivesArm):
         # A grasp from above (the tool already points down) has nothing to keep upright.
         from_above = float(rotation_matrix(here.q)[2, 2]) < -0.7
         if p.carry == "upright" and not from_above:
-            self.stage = "rise"
+            self.stage = DropStage.RISE
             self.runner = self.run_legs([rise])
         else:
-            self.stage = "tool_down"
+            self.stage = DropStage.TOOL_DOWN
             self.runner = self.run_legs([rise, *self._tool_down_legs()])
 
     def _release(self, width: float | None = None) -> Leg:
@@ -516,6 +555,7 @@ class DropInBin(DrivesArm):
                 p.accel,
                 guard=self.guard,
                 label="over basket",
+                role=LegRole.OVER_BASKET,
             ),
             self._release(),
         ]
@@ -626,7 +666,16 @@ class DropInBin(DrivesArm):
                 )
             )
         speed = min(p.speed, p.turn_speed) if self.turned else p.speed
-        legs.append(Leg(over, speed, p.accel, guard=self.guard, label="over basket"))
+        legs.append(
+            Leg(
+                over,
+                speed,
+                p.accel,
+                guard=self.guard,
+                label="over basket",
+                role=LegRole.OVER_BASKET,
+            )
+        )
         self.place = place
         ft = getattr(self.rig, "ft", None)
         lower_guard = self.guard
@@ -647,6 +696,7 @@ class DropInBin(DrivesArm):
                 p.accel,
                 guard=lower_guard,
                 label="lower into basket",
+                role=LegRole.LOWER_INTO_BASKET,
             )
         )
         return legs
@@ -694,14 +744,14 @@ class DropInBin(DrivesArm):
     def update(self) -> Status:
         """Run the carry; check the release."""
         r = self.runner.poll()
-        if r == "running":
+        if r is LegOutcome.RUNNING:
             return Status.RUNNING
         if (
-            self.stage == "upright"
-            and r in ("guarded", "error")
+            self.stage is DropStage.UPRIGHT
+            and r in (LegOutcome.GUARDED, LegOutcome.ERROR)
             and not self.lost
             and self.runner.current is not None
-            and self.runner.current.label == "lower into basket"
+            and self.runner.current.role is LegRole.LOWER_INTO_BASKET
             and float(self.rig.arm.tcp_pose().xyz[2]) > self.place + self.params.stack_tolerance
             and self.spot_tries < 3
         ):
@@ -710,41 +760,41 @@ class DropInBin(DrivesArm):
             self.taken.append(self._here_placed())
             self.runner = self.run_legs(self._spot_legs())
             return Status.RUNNING
-        if self.stage == "upright" and (
-            r == "done"
+        if self.stage is DropStage.UPRIGHT and (
+            r is LegOutcome.DONE
             or (
-                r == "guarded"
+                r is LegOutcome.GUARDED
                 and not self.lost
                 and self.runner.guard_leg is not None
-                and self.runner.guard_leg.label == "lower into basket"
+                and self.runner.guard_leg.role is LegRole.LOWER_INTO_BASKET
             )
             or (
-                r == "error"
+                r is LegOutcome.ERROR
                 and self.runner.current is not None
-                and self.runner.current.label == "lower into basket"
+                and self.runner.current.role is LegRole.LOWER_INTO_BASKET
             )
         ):
             # Over the basket, low (or resting on an object binned before): let go.
-            self.stage = "release"
+            self.stage = DropStage.RELEASE
             self.runner = self.run_legs(self._release_legs())
             return Status.RUNNING
-        if r == "guarded" and self.stage == "upright" and self.over_basket:
+        if r is LegOutcome.GUARDED and self.stage is DropStage.UPRIGHT and self.over_basket:
             # Slipped out over the basket: it fell in. Open and check as after a drop.
-            self.stage = "release"
+            self.stage = DropStage.RELEASE
             self.runner = self.run_legs(self._release_legs())
             return Status.RUNNING
-        if r == "guarded":
+        if r is LegOutcome.GUARDED:
             return self.fail("object lost in transit")
-        if r == "done" and self.stage == "rise":
-            self.stage = "upright"
+        if r is LegOutcome.DONE and self.stage is DropStage.RISE:
+            self.stage = DropStage.UPRIGHT
             self.runner = self.run_legs(self._upright_legs())
             return Status.RUNNING
         if (
-            r == "error"
-            and self.stage == "upright"
+            r is LegOutcome.ERROR
+            and self.stage is DropStage.UPRIGHT
             and self.turned
             and self.runner.current is not None
-            and self.runner.current.label == "over basket"
+            and self.runner.current.role is LegRole.OVER_BASKET
         ):
             # The line that turns the tool was refused (a singularity on the way): the
             # drop spot for the grasp's own approach instead.
@@ -752,17 +802,17 @@ class DropInBin(DrivesArm):
             self.no_turn = True
             self.runner = self.run_legs(self._spot_legs())
             return Status.RUNNING
-        if r == "error" and self.stage == "upright":
+        if r is LegOutcome.ERROR and self.stage is DropStage.UPRIGHT:
             # The swing or the line over the basket was refused: carry tool-down instead.
             self.emit("info", f"upright carry refused ({self.runner.error}); carrying tool-down")
-            self.stage = "tool_down"
+            self.stage = DropStage.TOOL_DOWN
             self.runner = self.run_legs(self._tool_down_legs())
             return Status.RUNNING
-        if r == "error":
+        if r is LegOutcome.ERROR:
             return self.fail(f"carry to the basket: {self.runner.error}")
         if self.rig.gripper.state().grasp_detected:
             return self.fail("the object did not leave the gripper")
-        if self.stage == "release" and hasattr(self, "spot"):
+        if self.stage is DropStage.RELEASE and hasattr(self, "spot"):
             self._placed.append(self._here_placed())
         self.emit("object_binned", "object released over the basket")
         self.feedback_message = "object in the basket"

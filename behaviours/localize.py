@@ -16,7 +16,15 @@ from typing import Any
 import numpy as np
 
 from behaviours import geometry as geo
-from behaviours.motion import DrivesArm, Leg, LegRunner, _doc, action_leg
+from behaviours.motion import (
+    DrivesArm,
+    Leg,
+    LegOutcome,
+    LegRole,
+    LegRunner,
+    _doc,
+    action_leg,
+)
 from bt_blind.behaviour import BlindBehaviour, Port, Status
 from hardware.interfaces import Footprint, Pose
 
@@ -156,6 +164,7 @@ class _ScanBehaviour(DrivesArm):
                 p.transit_accel,
                 guard=lambda: _any_contact(self.rig, p.landing_threshold),
                 label="down to probe height",
+                role=LegRole.PROBE_DOWN,
             ),
             Leg(
                 Pose((g[0], g[1], probe_z), q),
@@ -163,6 +172,7 @@ class _ScanBehaviour(DrivesArm):
                 p.scan_accel,
                 guard=lambda: _lateral_contact(self.rig, p.force_threshold),
                 label="scan",
+                role=LegRole.SCAN,
             ),
         ]
         return legs
@@ -261,12 +271,12 @@ class LinearScanFT(_ScanBehaviour):
                     f"no F/T contact in the footprint's {len(self.lines)} scan lines{extra}"
                 )
             r = self.runner.poll()
-            if r == "running":
+            if r is LegOutcome.RUNNING:
                 return Status.RUNNING
             leg = self.runner.guard_leg
-            if r == "guarded" and leg is not None and leg.label == "scan":
+            if r is LegOutcome.GUARDED and leg is not None and leg.role is LegRole.SCAN:
                 return self._contact(self.runner.guard_pose)
-            if r == "guarded" and self.backoffs < self.params.max_backoffs:
+            if r is LegOutcome.GUARDED and self.backoffs < self.params.max_backoffs:
                 # Landed on the object at the line's start: it reaches past the
                 # rectangle's rear; start this line further back and try again.
                 self.backoffs += 1
@@ -276,9 +286,9 @@ class LinearScanFT(_ScanBehaviour):
                     self.line_legs(self.line, self.probe_z, self.transit_z),
                 )
                 return Status.RUNNING
-            if r == "guarded":
+            if r is LegOutcome.GUARDED:
                 self.skipped.append(f"line {self.state['next'] + 1} landed on something")
-            elif r == "error":
+            elif r is LegOutcome.ERROR:
                 self.skipped.append(f"line {self.state['next'] + 1}: {self.runner.error}")
             self.state["next"] += 1
             self._start_line()
@@ -388,17 +398,17 @@ class OrthogonalProbe(_ScanBehaviour):
             return self.fail(self.error)
         assert self.runner is not None
         r = self.runner.poll()
-        if r == "running":
+        if r is LegOutcome.RUNNING:
             return Status.RUNNING
-        if r == "done" and self.pending is not None:
+        if r is LegOutcome.DONE and self.pending is not None:
             transit_z, probe_z = self.pending
             self.pending = None
             self.runner = self.run_legs(self.line_legs(self.oline, probe_z, transit_z))
             return Status.RUNNING
         if (
-            r == "guarded"
+            r is LegOutcome.GUARDED
             and self.runner.guard_leg is not None
-            and self.runner.guard_leg.label == "scan"
+            and self.runner.guard_leg.role is LegRole.SCAN
         ):
             p2 = self.runner.guard_pose.xyz[:2].copy()
             v2 = self.oline.direction
@@ -413,9 +423,9 @@ class OrthogonalProbe(_ScanBehaviour):
             )
             self.feedback_message = "p2 found"
             return Status.SUCCESS
-        if r == "guarded":
+        if r is LegOutcome.GUARDED:
             return self.fail("orthogonal probe landed on something: p1 discarded")
-        if r == "error":
+        if r is LegOutcome.ERROR:
             return self.fail(f"orthogonal probe: {self.runner.error}; p1 discarded")
         return self.fail("no contact on the orthogonal scan: p1 discarded")
 

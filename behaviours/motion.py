@@ -11,6 +11,7 @@ hardware outcome; every failure path returns FAILURE with a reason.
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from enum import Enum
 from typing import Any, Literal
 
 import numpy as np
@@ -21,6 +22,8 @@ from hardware.interfaces import Pose, quat_slerp
 
 __all__ = [
     "Leg",
+    "LegOutcome",
+    "LegRole",
     "action_leg",
     "LegRunner",
     "raised_clear",
@@ -64,6 +67,39 @@ def orientation_quat(name: str, yaw_deg: float = 0.0) -> np.ndarray:
     raise ValueError(f"unknown orientation {name!r} (expected down, forward or lateral)")
 
 
+class LegOutcome(Enum):
+    """What :meth:`LegRunner.poll` says of a plan after one tick."""
+
+    RUNNING = "running"
+    #: Every leg finished.
+    DONE = "done"
+    #: A guard fired; the arm was stopped and has come to rest.
+    GUARDED = "guarded"
+    #: A leg could not run or was aborted (:attr:`LegRunner.error` says why).
+    ERROR = "error"
+
+
+class LegRole(Enum):
+    """What a leg is for, where a behaviour's next step depends on which leg ended.
+
+    The ``label`` names a leg for people (failure reasons, envelope notes); the
+    role is what code compares.
+    """
+
+    MOVE = "move"
+    RISE = "rise"
+    SCAN = "scan"
+    PROBE_DOWN = "down to probe height"
+    HOME = "home"
+    HOME_JOINTS = "home joints"
+    UNWIND = "unwind"
+    OVER = "over"
+    REFERENCE_TURN = "reference turn"
+    PRE_GRASP_DOWN = "down to pre-grasp"
+    OVER_BASKET = "over basket"
+    LOWER_INTO_BASKET = "lower into basket"
+
+
 @dataclass
 class Leg:
     """One step of a plan: a linear (or joint) motion, or an action followed by a wait.
@@ -73,7 +109,8 @@ class Leg:
     arm and ends the plan as *guarded* (contact found). An action leg has
     ``pose=None``: it calls ``action()`` once, then waits at least ``dwell``
     rig seconds and until ``until()`` is true (at most ``timeout``).
-    ``label`` names the leg in failure reasons; an ``optional`` leg that is
+    ``label`` names the leg in failure reasons, ``role`` says what it is for
+    (:class:`LegRole`, what behaviours compare); an ``optional`` leg that is
     refused or aborted is skipped instead of failing the plan.
     """
 
@@ -88,6 +125,7 @@ class Leg:
     dwell: float = 0.0
     timeout: float = 5.0
     optional: bool = False
+    role: LegRole = LegRole.MOVE
 
 
 def action_leg(
@@ -133,11 +171,11 @@ def _raised_message(raised: Pose, lift: float) -> str:
 class LegRunner:
     """Runs legs one after the other on an arm without blocking, planned inside its envelope.
 
-    Call :meth:`poll` once per tick; it returns ``"running"``, ``"done"`` (every
-    leg finished), ``"guarded"`` (a guard fired, the arm was stopped and has come
-    to rest; :attr:`guard_pose` is the TCP pose when it fired) or ``"error"``
-    (:attr:`error` says why: unreachable target, a refused or aborted command,
-    a watchdog timeout).
+    Call :meth:`poll` once per tick; it returns a :class:`LegOutcome`: ``RUNNING``,
+    ``DONE`` (every leg finished), ``GUARDED`` (a guard fired, the arm was stopped
+    and has come to rest; :attr:`guard_pose` is the TCP pose when it fired) or
+    ``ERROR`` (:attr:`error` says why: unreachable target, a refused or aborted
+    command, a watchdog timeout).
 
     When the arm has a safety envelope (``arm.envelope``, as the rigs' safety
     layer has), each leg is planned inside it as it starts (:meth:`within`):
@@ -309,38 +347,38 @@ class LegRunner:
             return True
         return self._start(self.current)
 
-    def _next(self) -> str:
+    def _next(self) -> LegOutcome:
         self.index += 1
         self.cmd = None
         if self.current is None:
-            return "done"
+            return LegOutcome.DONE
         if not self._start(self.current):
-            return "error"
-        return "running"
+            return LegOutcome.ERROR
+        return LegOutcome.RUNNING
 
-    def poll(self) -> str:
+    def poll(self) -> LegOutcome:
         """Advance the state machine by one tick; see the class docstring for the results."""
         if self.error is not None:
-            return "error"
+            return LegOutcome.ERROR
         if self.stopping:
             if self.arm.motion().moving and self.clock.now() < self.deadline:
-                return "running"
-            return "guarded"
+                return LegOutcome.RUNNING
+            return LegOutcome.GUARDED
         leg = self.current
         if leg is None:
-            return "done"
+            return LegOutcome.DONE
         if self.cmd is None:
             if not self._start(leg):
-                return "error"
-            return "running"
+                return LegOutcome.ERROR
+            return LegOutcome.RUNNING
         if leg.pose is None and leg.joints is None:
             waited = self.clock.now() - self.started_at
             if waited >= leg.dwell and (leg.until is None or leg.until()):
                 return self._next()
             if self.clock.now() > self.deadline:
                 self.error = f"{leg.label}: did not finish in {leg.timeout:g} s"
-                return "error"
-            return "running"
+                return LegOutcome.ERROR
+            return LegOutcome.RUNNING
         if leg.guard is not None and leg.guard():
             self.guard_pose = self.arm.tcp_pose()
             self.guard_leg = leg
@@ -348,22 +386,22 @@ class LegRunner:
             self.arm.stop()
             self.stopping = True
             self.deadline = self.clock.now() + 5.0
-            return "running"
+            return LegOutcome.RUNNING
         m = self.arm.motion()
         if m.error and m.command_id == self.cmd:
             self._guarded_end(leg, self.arm.tcp_pose(), False)
             if leg.optional:
                 return self._next()
             self.error = f"{leg.label}: {m.error}"
-            return "error"
+            return LegOutcome.ERROR
         if m.command_id == self.cmd and not m.moving:
             self._guarded_end(leg, self.arm.tcp_pose(), False)
             return self._next()
         if self.clock.now() > self.deadline:
             self.arm.stop()
             self.error = f"{leg.label}: motion did not finish in time"
-            return "error"
-        return "running"
+            return LegOutcome.ERROR
+        return LegOutcome.RUNNING
 
     def cancel(self) -> None:
         """Stop the arm if a leg is in progress (a behaviour's terminate on preemption)."""
@@ -388,7 +426,7 @@ class DrivesArm(BlindBehaviour):
         """A :class:`LegRunner` for ``legs`` on the rig's arm.
 
         Its envelope notes become ``envelope`` events, and each guarded leg
-        labelled ``scan`` a ``scan`` event (the path searched, for the tick log
+        with the role ``SCAN`` a ``scan`` event (the path searched, for the tick log
         and ``bt-blind plot``).
         """
         return LegRunner(
@@ -400,7 +438,7 @@ class DrivesArm(BlindBehaviour):
         )
 
     def _scanned(self, leg: Leg, start: Pose, end: Pose, touched: bool) -> None:
-        if leg.label != "scan":
+        if leg.role is not LegRole.SCAN:
             return
         a, b = start.xyz, end.xyz
         self.emit(
@@ -473,11 +511,11 @@ class MovingBehaviour(DrivesArm):
             return self.fail(self.plan_error)
         assert self.runner is not None
         r = self.runner.poll()
-        if r == "running":
+        if r is LegOutcome.RUNNING:
             return Status.RUNNING
-        if r == "done":
+        if r is LegOutcome.DONE:
             return self.on_done()
-        if r == "guarded":
+        if r is LegOutcome.GUARDED:
             return self.on_guarded()
         return self.fail(self.runner.error or "motion failed")
 
@@ -523,7 +561,7 @@ class MoveHome(MovingBehaviour):
         """One joint-space leg to home."""
         q = np.asarray(self.rig.workspace.home_q, dtype=float)
         p = self.params
-        return [Leg(self.tcp(), p.speed, p.accel, label="home", joints=q)]
+        return [Leg(self.tcp(), p.speed, p.accel, label="home", joints=q, role=LegRole.HOME)]
 
 
 @dataclass(frozen=True)

@@ -32,14 +32,24 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from enum import Enum
 from typing import Any
 
 import numpy as np
 
 from behaviours import geometry as geo
 from behaviours import shape_fit as sf
-from behaviours.grasp import holds_object
-from behaviours.motion import TRANSIT_ACCEL, DrivesArm, Leg, LegRunner, _doc, action_leg
+from behaviours.grasp import GraspPhase, holds_object
+from behaviours.motion import (
+    TRANSIT_ACCEL,
+    DrivesArm,
+    Leg,
+    LegOutcome,
+    LegRole,
+    LegRunner,
+    _doc,
+    action_leg,
+)
 from behaviours.sweep import DescendParams, DescendUntilSkinContact
 from bt_blind.behaviour import BlindBehaviour, Port, Status
 from hardware.interfaces import Footprint, Pose, rotation_matrix
@@ -55,6 +65,16 @@ __all__ = [
 
 
 # --------------------------------------------------------------------------- memory
+
+
+class ProbePhase(Enum):
+    """Where a shape probe is: searching for the object, found it, the probe rounds after."""
+
+    SEARCH = "search"
+    FOUND = "found"
+    ROUND1 = "round1"
+    ROUND2 = "round2"
+    ROUND3 = "round3"
 
 
 @dataclass
@@ -309,7 +329,7 @@ class ProbeShapeFT(DrivesArm):
         self.first: tuple[sf.ProbeRecord, bool] | None = None
         p0 = self.params
         self.extra = ((p0.body_half_width, p0.body_half_depth),) if p0.body_half_width > 0 else ()
-        self.phase = "search"
+        self.phase = ProbePhase.SEARCH
         self.notes: list[str] = []
         fp = self.read("footprint", None)
         if not isinstance(fp, Footprint):
@@ -381,6 +401,7 @@ class ProbeShapeFT(DrivesArm):
                     p.transit_speed,
                     TRANSIT_ACCEL,
                     label="rise",
+                    role=LegRole.RISE,
                 )
             )
         grip = self.rig.gripper
@@ -412,6 +433,7 @@ class ProbeShapeFT(DrivesArm):
                 TRANSIT_ACCEL,
                 guard=lambda: ft.wrench().force_magnitude > p.landing_threshold,
                 label="down to probe height",
+                role=LegRole.PROBE_DOWN,
             ),
             Leg(
                 Pose((end[0], end[1], self.probe_z), q),
@@ -419,6 +441,7 @@ class ProbeShapeFT(DrivesArm):
                 p.scan_accel,
                 guard=self._touched,
                 label="scan",
+                role=LegRole.SCAN,
             ),
         ]
         self.streak = 0
@@ -491,14 +514,14 @@ class ProbeShapeFT(DrivesArm):
                     return nxt
                 continue
             r = self.runner.poll()
-            if r == "running":
+            if r is LegOutcome.RUNNING:
                 return Status.RUNNING
             if self.current is None:  # the leaving legs are done (or failed: no matter)
                 self.runner = None
                 return self._finish()
             s, e, kind, tries = self.current
             leg = self.runner.guard_leg
-            if r == "guarded" and leg is not None and leg.label == "scan":
+            if r is LegOutcome.GUARDED and leg is not None and leg.role is LegRole.SCAN:
                 first = self.streak_pose or self.runner.guard_pose
                 stop = first.xyz[:2].copy()
                 f = np.asarray(self.rig.ft.wrench().force[:2], dtype=float)
@@ -527,15 +550,15 @@ class ProbeShapeFT(DrivesArm):
                 )
                 if kind == "search":
                     self.queue.clear()  # found: converge on it
-                    self.phase = "found"
-            elif r == "done":
+                    self.phase = ProbePhase.FOUND
+            elif r is LegOutcome.DONE:
                 rec = sf.ProbeRecord(
                     tuple(map(float, s)), tuple(geo.unit(e - s)), tuple(map(float, e)), False
                 )
                 self.records.append(rec)
                 self.last_rec = rec
                 self.mem.free.carve_band(s, e, self.params.half_width * 0.8)
-            elif r == "guarded" and leg is not None and leg.label == "down to probe height":
+            elif r is LegOutcome.GUARDED and leg is not None and leg.role is LegRole.PROBE_DOWN:
                 # Resting on what it landed on: the next move rises straight up; a back off
                 # along the last contact's line would drag that object (and tip it).
                 self.last_rec = None
@@ -547,7 +570,7 @@ class ProbeShapeFT(DrivesArm):
                     self.queue.insert(0, (s2, e, kind, tries + 1))
                 else:
                     self.notes.append(f"{kind} probe landed on something")
-            elif r == "guarded":
+            elif r is LegOutcome.GUARDED:
                 self.last_rec = None
                 self.notes.append(f"{kind} probe bumped into something on the way")
             else:
@@ -560,10 +583,10 @@ class ProbeShapeFT(DrivesArm):
     def _next_round(self) -> Status | None:
         """Plan the next round of probes, or finish (a status)."""
         p = self.params
-        if self.phase == "search":
+        if self.phase is ProbePhase.SEARCH:
             extra = f" ({'; '.join(self.notes)})" if self.notes else ""
             return self.fail(f"no F/T contact on the search lines{extra}")
-        if self.phase == "found":
+        if self.phase is ProbePhase.FOUND:
             assert self.first is not None
             first, side = self.first
             d1 = first.d
@@ -583,20 +606,20 @@ class ProbeShapeFT(DrivesArm):
             self.guess = c0
             dirs = self._dirs(self.d1, [90.0, -90.0, 180.0])
             self._queue_round(c0, dirs, "round-1", p.standoff + 0.05)
-            self.phase = "round1"
+            self.phase = ProbePhase.ROUND1
             self._start_next()
             return None
-        if self.phase == "round2" and p.rounds >= 3:
+        if self.phase is ProbePhase.ROUND2 and p.rounds >= 3:
             fit = sf.fit_shape(self.records, p.half_width, p.half_depth, extra_parts=self.extra)
             if fit is not None and fit.rms > p.refine_rms:
                 # A poor fit: probe square to the fitted faces through its centre, refit.
                 c = fit.shape.c
                 yaw = math.degrees(fit.shape.yaw)
                 self._queue_round(c, [yaw, yaw + 90.0, yaw + 180.0, yaw + 270.0], "round-3")
-                self.phase = "round3"
+                self.phase = ProbePhase.ROUND3
                 self._start_next()
                 return None
-        if self.phase == "round1" and p.rounds >= 2:
+        if self.phase is ProbePhase.ROUND1 and p.rounds >= 2:
             fit = sf.fit_circle(self.records, p.half_width, p.half_depth, extra_parts=self.extra)
             c1 = fit.shape.c if fit is not None else self.guess
             if np.linalg.norm(c1 - self.guess) > 0.1:
@@ -604,7 +627,7 @@ class ProbeShapeFT(DrivesArm):
             self.guess = c1
             dirs = self._dirs(self.d1, [45.0, 135.0, -45.0, -135.0])
             self._queue_round(c1, dirs, "round-2")
-            self.phase = "round2"
+            self.phase = ProbePhase.ROUND2
             self._start_next()
             return None
         return self._leave()
@@ -621,7 +644,16 @@ class ProbeShapeFT(DrivesArm):
             legs.append(Leg(here, p.scan_speed, p.scan_accel, label="back off", optional=True))
         if here.xyz[2] < self.transit_z - 1e-3:
             up = here.with_position((here.xyz[0], here.xyz[1], self.transit_z))
-            legs.append(Leg(up, p.transit_speed, TRANSIT_ACCEL, label="rise", optional=True))
+            legs.append(
+                Leg(
+                    up,
+                    p.transit_speed,
+                    TRANSIT_ACCEL,
+                    label="rise",
+                    optional=True,
+                    role=LegRole.RISE,
+                )
+            )
         self.current = None
         self.runner = self.run_legs(legs)
         return Status.RUNNING
@@ -845,7 +877,7 @@ class RankedGrasp(DrivesArm):
                 cands = [replace(c, score=c.score - _RIVAL_PENALTY) for c in cands]
             self.cands += cands
         self.cands = self._top_candidates(shape) + self._rank_by_free_space(self.cands)
-        self.top_added = any(c.label.startswith("top") for c in self.cands)
+        self.top_added = any(c.kind is sf.GraspKind.TOP for c in self.cands)
         if not self.cands:
             self.error = (
                 f"no lateral grasp fits the fitted {shape.kind} "
@@ -900,6 +932,7 @@ class RankedGrasp(DrivesArm):
                     score=0.0,
                     label=label,
                     center=(float(shape.c[0]), float(shape.c[1])),
+                    kind=sf.GraspKind.TOP,
                 )
             )
         return out
@@ -924,10 +957,10 @@ class RankedGrasp(DrivesArm):
         rise = here.with_position((here.xyz[0], here.xyz[1], top))
         unwind = self._unwind(rise)
         legs_over = [
-            Leg(rise, p.transit_speed, p.accel, label="rise"),
+            Leg(rise, p.transit_speed, p.accel, label="rise", role=LegRole.RISE),
             *([unwind] if unwind is not None else []),
             self._to_tool_down(rise, target, top),
-            Leg(over, p.transit_speed, p.accel, label="over"),
+            Leg(over, p.transit_speed, p.accel, label="over", role=LegRole.OVER),
         ]
         ft = getattr(self.rig, "ft", None)
         guard = None
@@ -939,7 +972,13 @@ class RankedGrasp(DrivesArm):
                 return ft.wrench().force_magnitude > p.top_force
 
         legs_down = [
-            Leg(near, p.transit_speed, p.accel, label="down to pre-grasp"),
+            Leg(
+                near,
+                p.transit_speed,
+                p.accel,
+                label="down to pre-grasp",
+                role=LegRole.PRE_GRASP_DOWN,
+            ),
             self._jaws_leg("open"),
             *zero,
             Leg(grasp, p.approach_speed, p.accel, guard=guard, label="approach"),
@@ -1005,7 +1044,14 @@ class RankedGrasp(DrivesArm):
         if k == 0:
             return None
         q[5] += 2 * math.pi * k
-        return Leg(here, self.params.unwind_speed, self.params.home_accel, label="unwind", joints=q)
+        return Leg(
+            here,
+            self.params.unwind_speed,
+            self.params.home_accel,
+            label="unwind",
+            joints=q,
+            role=LegRole.UNWIND,
+        )
 
     def _home_joints(self, here: Pose) -> Leg:
         """A joint move to the workspace's home posture (tool down, high over the table)."""
@@ -1015,6 +1061,7 @@ class RankedGrasp(DrivesArm):
             p.home_speed,
             p.home_accel,
             label="home joints",
+            role=LegRole.HOME_JOINTS,
             joints=np.asarray(self.rig.workspace.home_q, dtype=float),
         )
 
@@ -1029,12 +1076,13 @@ class RankedGrasp(DrivesArm):
         p = self.params
         q_down = memory_of(self).home_quat
         if q_down is None:
-            return replace(self._home_joints(here), label="home")
+            return replace(self._home_joints(here), label="home", role=LegRole.HOME)
         return Leg(
             Pose((float(pre[0]), float(pre[1]), top), q_down),
             p.transit_speed,
             p.accel,
             label="home",
+            role=LegRole.HOME,
         )
 
     def _next_attempt(self, same: bool = False) -> None:
@@ -1053,14 +1101,14 @@ class RankedGrasp(DrivesArm):
                 self.runner = None
                 return
             c = self.cands[self.index]
-            if c.label.startswith("top"):
+            if c.kind is sf.GraspKind.TOP:
                 planned = self._top_legs(c)
                 if planned is None:
                     self.skipped += 1
                     continue
                 self.legs_over, self.legs_down, self.target_pose = planned
                 self.cand = c
-                self.phase = "over"
+                self.phase = GraspPhase.OVER
                 self.runner = self.run_legs(self.legs_over)
                 self._emit_attempt()
                 return
@@ -1095,7 +1143,7 @@ class RankedGrasp(DrivesArm):
         rise = here.with_position((here.xyz[0], here.xyz[1], top))
         unwind = self._unwind(rise)
         self.legs_over = [
-            Leg(rise, p.transit_speed, p.accel, label="rise"),
+            Leg(rise, p.transit_speed, p.accel, label="rise", role=LegRole.RISE),
             *([unwind] if unwind is not None else []),
             self._to_tool_down(rise, pre, top),
             Leg(
@@ -1103,20 +1151,33 @@ class RankedGrasp(DrivesArm):
                 p.transit_speed,
                 p.accel,
                 label="reference turn",
+                role=LegRole.REFERENCE_TURN,
                 optional=True,
             ),
-            Leg(high.with_position((pre[0], pre[1], top)), p.transit_speed, p.accel, label="over"),
+            Leg(
+                high.with_position((pre[0], pre[1], top)),
+                p.transit_speed,
+                p.accel,
+                label="over",
+                role=LegRole.OVER,
+            ),
         ]
         legs = self.legs_over
         self.legs_down = [
-            Leg(pre_low, p.transit_speed, p.accel, label="down to pre-grasp"),
+            Leg(
+                pre_low,
+                p.transit_speed,
+                p.accel,
+                label="down to pre-grasp",
+                role=LegRole.PRE_GRASP_DOWN,
+            ),
             self._jaws_leg("open"),
             Leg(grasp, p.approach_speed, p.accel, label="approach"),
             self._jaws_leg("close"),
         ]
         self.cand = self.cands[self.index]
         self.target_pose = grasp
-        self.phase = "over"
+        self.phase = GraspPhase.OVER
         self.runner = self.run_legs(legs)
         self._emit_attempt()
 
@@ -1214,15 +1275,15 @@ class RankedGrasp(DrivesArm):
                     + (f" ({self.skipped} unreachable skipped)" if self.skipped else "")
                 )
             r = self.runner.poll()
-            if r == "running":
+            if r is LegOutcome.RUNNING:
                 return Status.RUNNING
-            if r == "error":
+            if r is LegOutcome.ERROR:
                 leg = self.runner.current
                 self.emit("info", f"grasp candidate {self.cand.label}: {self.runner.error}")
-                if leg is not None and leg.label in ("over", "reference turn"):
+                if leg is not None and leg.role in (LegRole.OVER, LegRole.REFERENCE_TURN):
                     self._next_attempt(same=True)  # the other reference turn, then the next
                     continue
-                if leg is not None and leg.label == "home" and not self.home_joints_tried:
+                if leg is not None and leg.role is LegRole.HOME and not self.home_joints_tried:
                     # The straight line to the tool-down orientation left the workspace
                     # (from a lateral pose near the base): a joint move to the home posture
                     # instead, high above the objects, then the rest of the way over.
@@ -1232,32 +1293,32 @@ class RankedGrasp(DrivesArm):
                         [self._home_joints(self.rig.arm.tcp_pose()), *rest],
                     )
                     continue
-                if leg is not None and leg.label in (
-                    "rise",
-                    "unwind",
-                    "home",
-                    "home joints",
-                    "down to pre-grasp",
+                if leg is not None and leg.role in (
+                    LegRole.RISE,
+                    LegRole.UNWIND,
+                    LegRole.HOME,
+                    LegRole.HOME_JOINTS,
+                    LegRole.PRE_GRASP_DOWN,
                 ):
                     self.skipped += 1
                     self._next_attempt()
                     continue
-                self.phase = "failed"
-            if self.phase == "over":
-                top = self.cand.label.startswith("top")
+                self.phase = GraspPhase.FAILED
+            if self.phase is GraspPhase.OVER:
+                top = self.cand.kind is sf.GraspKind.TOP
                 if not top and not wrist_up(self.rig.arm.joint_positions()):
                     self.emit("info", f"grasp candidate {self.cand.label}: wrist below the tool")
                     self._next_attempt(same=True)
                     continue
-                self.phase = "approach"
+                self.phase = GraspPhase.APPROACH
                 self.runner = self.run_legs(self.legs_down)
                 continue
-            if self.phase == "approach":
+            if self.phase is GraspPhase.APPROACH:
                 self.attempts += 1
                 st = g.state()
                 expected = self.cand.across
                 fits = p.width_ratio * expected <= st.width <= expected + p.max_width_excess
-                if self.cand.label.startswith("top"):
+                if self.cand.kind is sf.GraspKind.TOP:
                     # From above the jaws may close across a lying bottle's rounded body at a
                     # slant: anything held short of the full opening is lifted and checked.
                     fits = p.width_ratio * expected <= st.width <= float(g.max_width) - 0.01
@@ -1267,7 +1328,7 @@ class RankedGrasp(DrivesArm):
                 if holds_object(g, p.min_width) and fits:
                     here = self.rig.arm.tcp_pose()
                     self.closed_width = float(st.width)
-                    self.phase = "lift"
+                    self.phase = GraspPhase.LIFT
                     self.runner = self.run_legs(
                         [
                             Leg(
@@ -1289,7 +1350,7 @@ class RankedGrasp(DrivesArm):
                     width=float(st.width),
                     expected_width=expected,
                 )
-                if self.cand.label.startswith("top"):
+                if self.cand.kind is sf.GraspKind.TOP:
                     pass  # the outline's length is not in question
                 elif why == "empty grasp" and not self.top_added:
                     # Closed on nothing at grasp height on a fitted outline: the object
@@ -1307,9 +1368,9 @@ class RankedGrasp(DrivesArm):
                     self._turned_square()
                 elif holds_object(g, p.min_width):
                     self._measured(float(st.width))
-                self.phase = "failed"
-            if self.phase == "lift":
-                if self.runner is not None and r == "done":
+                self.phase = GraspPhase.FAILED
+            if self.phase is GraspPhase.LIFT:
+                if self.runner is not None and r is LegOutcome.DONE:
                     st = g.state()
                     if holds_object(g, p.min_width):
                         self.write("grasp_pose", self.target_pose)
@@ -1332,23 +1393,23 @@ class RankedGrasp(DrivesArm):
                         success=False,
                         width=float(st.width),
                     )
-                    self.phase = "failed"
+                    self.phase = GraspPhase.FAILED
                 else:
                     r2 = self.runner.poll()
-                    if r2 == "running":
+                    if r2 is LegOutcome.RUNNING:
                         return Status.RUNNING
-                    if r2 == "done":
-                        r = "done"
+                    if r2 is LegOutcome.DONE:
+                        r = LegOutcome.DONE
                         continue
-                    self.phase = "failed"
-            if self.phase == "failed":
+                    self.phase = GraspPhase.FAILED
+            if self.phase is GraspPhase.FAILED:
                 here = self.rig.arm.tcp_pose()
                 d = np.asarray(self.cand.approach, dtype=float)
                 back = here.xyz[:2] - d * p.approach_distance
                 lift = 0.0
-                if self.cand.label.startswith("top"):
+                if self.cand.kind is sf.GraspKind.TOP:
                     back, lift = here.xyz[:2], 0.1  # straight up, off the object
-                self.phase = "backout"
+                self.phase = GraspPhase.BACKOUT
                 self.runner = self.run_legs(
                     [
                         self._jaws_leg("open"),
@@ -1362,7 +1423,7 @@ class RankedGrasp(DrivesArm):
                     ],
                 )
                 continue
-            if self.phase == "backout":
+            if self.phase is GraspPhase.BACKOUT:
                 self._next_attempt()
                 continue
 

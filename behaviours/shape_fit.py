@@ -35,6 +35,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
+from enum import Enum
 
 import numpy as np
 
@@ -44,6 +45,7 @@ __all__ = [
     "FitResult",
     "FreeSpace",
     "GraspCandidate",
+    "GraspKind",
     "rect_polygon",
     "clip_band",
     "predict_stop",
@@ -634,13 +636,21 @@ class FreeSpace:
 # --------------------------------------------------------------------------- grasps
 
 
+class GraspKind(Enum):
+    """How the jaws come to the object: from its side (lateral) or from above (top)."""
+
+    LATERAL = "lateral"
+    TOP = "top"
+
+
 @dataclass(frozen=True)
 class GraspCandidate:
-    """A lateral grasp: approach direction, TCP (fingertip) target, expected closed width.
+    """A grasp: approach direction, TCP (fingertip) target, expected closed width.
 
     ``across`` is the object's width between the jaws (the fit's), ``clearance``
     the room each finger has when the jaws are open, ``score`` the ranking
-    value (higher first), ``label`` says which axis and variant it is.
+    value (higher first), ``label`` says which axis and variant it is (for
+    people), ``kind`` whether it is a lateral or a top grasp (for code).
     """
 
     approach: tuple[float, float]
@@ -651,6 +661,7 @@ class GraspCandidate:
     label: str = ""
     center: tuple[float, float] = (0.0, 0.0)
     depth: float = 0.0
+    kind: GraspKind = GraspKind.LATERAL
 
 
 def grasp_candidates(

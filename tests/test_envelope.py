@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from envelope_fakes import DOWN, ENVELOPE, HOME, LATERAL, LIM, RecordingArm, at
 
-from behaviours.motion import Leg, LegRunner
+from behaviours.motion import Leg, LegOutcome, LegRunner
 from bt_blind.cli import main
 from hardware.clock import SimClock
 from hardware.interfaces import Pose
@@ -127,10 +127,10 @@ def _runner(arm, legs, notes):
 def _run_all(runner, clock, limit: int = 200) -> str:
     for _ in range(limit):
         r = runner.poll()
-        if r != "running":
+        if r is not LegOutcome.RUNNING:
             return r
         clock.advance(0.02)
-    return "running"
+    return LegOutcome.RUNNING
 
 
 def test_legs_above_the_caps_are_lowered_and_said() -> None:
@@ -139,7 +139,7 @@ def test_legs_above_the_caps_are_lowered_and_said() -> None:
     notes: list[str] = []
     q = HOME + np.array([0.3, 0.0, 0.0, 0.0, 0.0, 0.0])
     runner, safe, clock = _runner(arm, [Leg(None, 2.0, 3.0, label="swing", joints=q)], notes)
-    assert _run_all(runner, clock) == "done"
+    assert _run_all(runner, clock) is LegOutcome.DONE
     assert arm.sent == [("J", tuple(q), LIM.max_joint_speed, LIM.max_joint_accel)]
     assert notes == [
         "swing: joint speed 2 -> 1.05 rad/s, joint acceleration 3 -> 1.5 rad/s^2 "
@@ -154,7 +154,7 @@ def test_a_line_through_the_slow_zone_is_split_at_its_edge(z0: float, z1: float)
     arm = at((0.0, 0.6, z0))
     notes: list[str] = []
     runner, safe, clock = _runner(arm, [Leg(Pose((0.0, 0.6, z1), DOWN), 0.3, 1.0)], notes)
-    assert _run_all(runner, clock) == "done"
+    assert _run_all(runner, clock) is LegOutcome.DONE
     heights = [round(float(s[1].xyz[2]), 3) for s in arm.sent]
     speeds = [s[2] for s in arm.sent]
     edge = round(LIM.slow_zone_z + 0.005, 3)
@@ -169,7 +169,7 @@ def test_a_target_the_wrist_cannot_reach_is_raised_until_it_can() -> None:
     notes: list[str] = []
     leg = Leg(Pose((0.0, 0.6, 0.07), LATERAL), 0.05, 0.5, label="approach")
     runner, safe, clock = _runner(arm, [leg], notes)
-    assert _run_all(runner, clock) == "done"
+    assert _run_all(runner, clock) is LegOutcome.DONE
     z = float(arm.sent[-1][1].xyz[2])
     assert 0.07 < z < 0.12 and safe.commands_refused == 0
     assert any(n.startswith("approach: raised") for n in notes)
@@ -181,11 +181,11 @@ def test_a_guarded_search_ends_where_the_envelope_does() -> None:
     notes: list[str] = []
     leg = Leg(Pose((0.0, 0.22, 0.3), DOWN), 0.08, 0.5, guard=lambda: False, label="scan")
     runner, safe, clock = _runner(arm, [leg], notes)
-    assert _run_all(runner, clock) == "done"
+    assert _run_all(runner, clock) is LegOutcome.DONE
     y = float(arm.sent[-1][1].xyz[1])
     assert 0.22 < y < 0.40 and safe.commands_refused == 0
     assert "scan: ends after" in notes[0]
     # an unguarded move there is not shortened: the safety layer refuses it
     runner, safe, clock = _runner(arm, [Leg(Pose((0.0, 0.22, 0.3), DOWN), 0.08, 0.5)], [])
-    assert _run_all(runner, clock) == "error" and safe.commands_refused == 1
+    assert _run_all(runner, clock) is LegOutcome.ERROR and safe.commands_refused == 1
     assert "refused by the safety layer" in runner.error
