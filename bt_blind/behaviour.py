@@ -40,6 +40,7 @@ from py_trees.common import Access, Status
 
 from bt_blind.errors import SetupError
 from bt_blind.events import Event, EventLog
+from bt_blind.rigview import RigView
 
 __all__ = ["Port", "NoParams", "BlindBehaviour", "Status"]
 
@@ -100,8 +101,10 @@ class BlindBehaviour(py_trees.behaviour.Behaviour):
     # ------------------------------------------------------------------ lifecycle
 
     def setup(self, **kwargs: Any) -> None:
-        """Receive the rig and the event log; refuse a rig that lacks a needed part."""
-        self.rig = kwargs.get("rig")
+        """Receive the rig (as a :class:`~bt_blind.rigview.RigView`: its parts, never its
+        ground truth) and the event log; refuse a rig that lacks a needed part."""
+        rig = kwargs.get("rig")
+        self.rig = rig if rig is None or isinstance(rig, RigView) else RigView(rig)
         self.events = kwargs.get("events")
         for part in self.NEEDS:
             if self.rig is None or getattr(self.rig, part, None) is None:
