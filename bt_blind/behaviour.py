@@ -94,7 +94,10 @@ class BlindBehaviour(py_trees.behaviour.Behaviour):
         for port_name in self.INPUTS:
             self.bb.register_key(key=self.keys[port_name], access=Access.READ)
         for port_name in self.OUTPUTS:
+            # An output is read back by the behaviour that writes it (a run's memory,
+            # a retry's progress): declared read-write.
             self.bb.register_key(key=self.keys[port_name], access=Access.WRITE)
+            self.bb.register_key(key=self.keys[port_name], access=Access.READ)
         self.rig: Any = None
         self.events: EventLog | None = None
 
@@ -123,10 +126,13 @@ class BlindBehaviour(py_trees.behaviour.Behaviour):
         return self.rig.clock.now()
 
     def read(self, port: str, default: Any = _MISSING) -> Any:
-        """The value on an input (or output) port's key; ``default`` if unset."""
-        key = self.keys[port]
+        """The value on an input (or output) port's key; ``default`` if unset.
+
+        Through the behaviour's blackboard client, so py_trees' access checks hold:
+        a key the behaviour did not declare cannot be read.
+        """
         try:
-            return py_trees.blackboard.Blackboard.get(key)
+            return self.bb.get(self.keys[port])
         except KeyError:
             if default is _MISSING:
                 raise
@@ -134,7 +140,21 @@ class BlindBehaviour(py_trees.behaviour.Behaviour):
 
     def has(self, port: str) -> bool:
         """Whether the port's key holds a value."""
-        return py_trees.blackboard.Blackboard.exists(self.keys[port])
+        return self.bb.exists(self.keys[port])
+
+    def shutdown(self) -> None:
+        """Unregister the blackboard client (the runner shuts the tree down after a run),
+        so a process that runs many trees (a campaign worker) does not keep them all.
+
+        Each key once: py_trees' own ``unregister`` visits a key that is both read and
+        written twice and raises on the second visit.
+        """
+        bb = self.bb
+        if bb.unique_identifier not in py_trees.blackboard.Blackboard.clients:
+            return
+        for key in set(bb.read) | set(bb.write) | set(bb.exclusive):
+            bb.unregister_key(key=key, clear=False, update_namespace_cache=False)
+        del py_trees.blackboard.Blackboard.clients[bb.unique_identifier]
 
     def write(self, port: str, value: Any) -> None:
         """Set an output port's key."""

@@ -180,6 +180,13 @@ class Runner:
             except RigFault:
                 pass
 
+    def _shutdown_tree(self) -> None:
+        """Shut every node down (behaviours unregister their blackboard clients)."""
+        try:
+            self.tree.shutdown()
+        except RigFault:
+            pass
+
     def _safe_stop(self) -> None:
         try:
             self.rig.safe_stop()
@@ -260,6 +267,7 @@ class Runner:
             )
             self._stop_tree()
             self._safe_stop()
+            self._shutdown_tree()
             self.result = self._result("FAULT", f"rig fault: {message}")
             self._notify("on_finish", self.result)
             raise HardwareError(f"rig fault: {message} (the robot was stopped)") from e
@@ -268,10 +276,7 @@ class Runner:
             raise
         self._stop_tree()
         self._safe_stop()
-        try:
-            self.tree.shutdown()
-        except RigFault:
-            pass
+        self._shutdown_tree()
         goal_reason = None
         if status == "SUCCESS":
             goal_reason = goal_problem(self.loaded.goal, account_of(self.events.events))

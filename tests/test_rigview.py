@@ -101,3 +101,30 @@ def test_a_view_of_a_view_and_a_missing_part():
     assert v.arm is None and v.clock.now() == 1.5
     again = RigView(v)
     assert again.clock is v.clock and isinstance(again.clock, PartView)
+
+
+def test_ports_go_through_blackboard_clients_which_are_unregistered_after_a_run():
+    """Reads and writes go through py_trees' access checks; a run leaves no clients behind."""
+    import py_trees
+
+    from bt_blind.behaviour import Port
+    from bt_blind.runner import run_tree
+
+    class Counter(BlindBehaviour):
+        NAME = "Counter"
+        INPUTS = {"limit": Port("int", "stop here", key="limit")}
+        OUTPUTS = {"count": Port("int", "ticks so far", key="count")}
+
+        def update(self) -> Status:
+            n = self.read("count", 0) + 1  # an output read back: declared read-write
+            self.write("count", n)
+            return Status.SUCCESS if n >= self.read("limit", 3) else Status.RUNNING
+
+    b = Counter(name="c")
+    with pytest.raises(AttributeError):
+        b.bb.set("/limit", 5)  # an input: read-only for this behaviour
+    b.shutdown()
+    before = set(py_trees.blackboard.Blackboard.clients)
+    result = run_tree("examples/hello", rig=None, max_time=5.0)
+    assert result.status == "SUCCESS"
+    assert set(py_trees.blackboard.Blackboard.clients) == before  # every node's client gone
