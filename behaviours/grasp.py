@@ -808,13 +808,18 @@ class DropInBin(DrivesArm):
             self.stage = DropStage.TOOL_DOWN
             self.runner = self.run_legs(self._tool_down_legs())
             return Status.RUNNING
-        if r is LegOutcome.ERROR:
+        released = self.stage is DropStage.RELEASE and not self.rig.gripper.state().grasp_detected
+        if r is LegOutcome.ERROR and not released:
             return self.fail(f"carry to the basket: {self.runner.error}")
         if self.rig.gripper.state().grasp_detected:
             return self.fail("the object did not leave the gripper")
         if self.stage is DropStage.RELEASE and hasattr(self, "spot"):
             self._placed.append(self._here_placed())
         self.emit("object_binned", "object released over the basket")
+        if r is LegOutcome.ERROR:
+            # The jaws opened over the basket and hold nothing: the object was let go
+            # there; what failed is the way out (a finger caught on a wall, say).
+            self.emit("info", f"after the release: {self.runner.error}")
         self.feedback_message = "object in the basket"
         return Status.SUCCESS
 

@@ -227,3 +227,34 @@ def test_a_second_drop_keeps_clear_of_the_first_object_in_the_basket() -> None:
     gap = float(np.hypot(first.x - second.x, first.y - second.y))
     assert gap >= first.r + second.r + 0.01
     assert len(drop._placed) == 2
+
+
+def test_a_release_whose_way_out_fails_still_counts_as_binned() -> None:
+    """The jaws opened over the basket and hold nothing: the object was let go there, as
+    the robot itself can tell; the pull back failing after it is reported, not a lost drop."""
+    can = Cyl(0.0, 0.6)
+    rig = _probe_rig([can])
+    _inputs()
+    assert run_behaviour(TryGraspLattice(), rig)[0] == Status.SUCCESS
+    move = rig.arm.move_linear
+
+    def stuck_after_release(target, speed, accel):
+        cmd = move(target, speed, accel)
+        if not can.held:  # a finger caught on the basket's wall on the way out
+            rig.arm.target, rig.arm.error = None, "stopped by the safety layer: wrist force"
+        return cmd
+
+    rig.arm.move_linear = stuck_after_release
+    st, events = run_behaviour(DropInBin(), rig)
+    assert st == Status.SUCCESS and not can.held
+    assert len(events.of_kind("object_binned")) == 1
+    (note,) = [e for e in events.of_kind("info") if e.message.startswith("after the release")]
+    assert "pull back" in note.message and "wrist force" in note.message
+    # Still holding it when a leg fails: a failed drop, not a binned object.
+    can2 = Cyl(0.0, 0.6)
+    rig = _probe_rig([can2])
+    _inputs()
+    assert run_behaviour(TryGraspLattice(), rig)[0] == Status.SUCCESS
+    rig.arm.refuse_all = True
+    st, events = run_behaviour(DropInBin(), rig)
+    assert st == Status.FAILURE and can2.held and not events.of_kind("object_binned")
