@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import importlib.util
 import json
 import signal
 import sys
@@ -64,56 +63,26 @@ def _print_errors(e: BtBlindError, err: TextIO) -> None:
         print(f"bt-blind: error: {e}", file=err)
 
 
-class _PlainEvents:
-    """A minimal plain viewer (until bt_blind.viz is there): one line per event."""
-
-    def __init__(self, out: TextIO) -> None:
-        self.out = out
-
-    def on_event(self, runner: Any, event: Any) -> None:
-        print(
-            f"[{event.t:9.3f} s] {event.kind:<14} {event.node}: {event.message}",
-            file=self.out,
-            flush=True,
-        )
-
-
-def _viz_available() -> bool:
-    return importlib.util.find_spec("bt_blind.viz") is not None
-
-
 def run_observers(args: argparse.Namespace, out: TextIO) -> list[Any]:
-    """The observers of ``bt-blind run`` from ``--viz``, ``--log`` (and the viewer's own options).
+    """The observers of ``bt-blind run``: the viewer (``--viz``, ``--step``, ``--break``),
+    the tick log (``--log``) and the video (``--record``)."""
+    from bt_blind.ticklog import TickLogger
+    from bt_blind.viz import make_observer
 
-    The viewer (bt_blind.viz.make_observer) and tick log (bt_blind.ticklog.TickLogger)
-    are used when installed; until then ``--viz plain`` prints events and
-    ``--viz live`` / ``--log`` answer "not available yet" (exit 2).
-    """
     observers: list[Any] = []
     mode = args.viz
     if mode is None:
-        mode = "live" if (out.isatty() and _viz_available()) else "none"
+        mode = "live" if out.isatty() else "none"
     if mode != "none" or getattr(args, "step", False) or getattr(args, "breakpoints", None):
-        if _viz_available():
-            from bt_blind.viz import make_observer
-
-            obs = make_observer(
-                mode,
-                None,
-                step=bool(getattr(args, "step", False)),
-                breakpoints=tuple(getattr(args, "breakpoints", None) or ()),
-            )
-            if obs is not None:
-                observers.append(obs)
-        elif mode == "plain":
-            observers.append(_PlainEvents(out))
-        else:
-            raise UsageError(f"--viz {mode} is not available yet (use --viz plain or none)")
+        obs = make_observer(
+            mode,
+            None,
+            step=bool(getattr(args, "step", False)),
+            breakpoints=tuple(getattr(args, "breakpoints", None) or ()),
+        )
+        if obs is not None:
+            observers.append(obs)
     if args.log:
-        if importlib.util.find_spec("bt_blind.ticklog") is None:
-            raise UsageError("--log is not available yet")
-        from bt_blind.ticklog import TickLogger
-
         timing = next((o.timing for o in observers if getattr(o, "timing", None)), None)
         observers.append(TickLogger(args.log, timing=timing))
     if getattr(args, "record", None):

@@ -54,6 +54,7 @@ from bt_blind.registry import Registry, RegistryError
 from bt_blind.treefile.kinds import KINDS, Kind
 from bt_blind.treefile.types import TypeMismatch, TypeSpec, spec_from_name, spec_of_value
 from bt_blind.treefile.yamlsrc import YNode, parse_yaml
+from hardware.textfile import utf8_error_position
 
 __all__ = [
     "load_tree",
@@ -270,8 +271,7 @@ def _read(path: Path, display: str) -> tuple[str | None, TreeFileError | None]:
     try:
         return data.decode("utf-8"), None
     except UnicodeDecodeError as e:
-        line = data[: e.start].count(b"\n") + 1
-        col = e.start - (data.rfind(b"\n", 0, e.start) + 1) + 1
+        line, col = utf8_error_position(data, e)
         return None, TreeFileError("not UTF-8 text", Location(display, line, col))
 
 

@@ -34,11 +34,9 @@ def _sim() -> Any:
     try:
         sim = importlib.import_module("hardware.sim")
     except ImportError as e:
-        raise UsageError(f"the simulated rig is not available yet ({e}); try --rig null") from None
+        raise UsageError(f"the simulated rig cannot be loaded ({e}); try --rig null") from None
     if not hasattr(sim, "SimRig"):
-        raise UsageError(
-            "the simulated rig is not available yet (hardware.sim has no SimRig); try --rig null"
-        )
+        raise UsageError("the simulated rig cannot be loaded (hardware.sim has no SimRig)")
     return sim
 
 
@@ -127,7 +125,7 @@ def make_rig(
         try:
             real = importlib.import_module("hardware.real_rig")
         except ImportError as e:
-            raise UsageError(f"the real rig is not available yet ({e})") from None
+            raise UsageError(f"the real rig cannot be loaded ({e})") from None
         try:
             return real.make_real_rig(os.fspath(config), dry_run=dry_run)
         except HardwareInputError as e:

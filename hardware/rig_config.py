@@ -328,14 +328,9 @@ _TOP = ("name", "robot", "gripper", "skin", "workspace", "safety", "watchdog")
 
 def load_rig_config(path: str | Path) -> RigConfig:
     """Read and validate a rig config file; raises :class:`RigConfigError` (or HardwareInputError)."""
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise HardwareInputError("rig config file not found", str(path)) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise HardwareInputError(f"cannot read the rig config: {exc}", str(path)) from None
-    return parse_rig_config(text, str(path))
+    from hardware.textfile import read_text
+
+    return parse_rig_config(read_text(path, "rig config"), str(path))
 
 
 def parse_rig_config(text: str, path: str = "<config>") -> RigConfig:

@@ -446,11 +446,11 @@ def parse_campaign(text: str, path: str = "<campaign>") -> Campaign:
 
 def load_campaign_file(path: str | Path) -> Campaign:
     """Read a campaign file (UsageError, exit 2, when missing, unreadable or wrong)."""
-    p = Path(path)
+    from hardware.errors import HardwareInputError
+    from hardware.textfile import read_text
+
     try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise UsageError(f"{path}: campaign file not found") from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise UsageError(f"{path}: cannot read the campaign file ({e})") from None
+        text = read_text(path, "campaign")
+    except HardwareInputError as e:
+        raise UsageError(str(e)) from None
     return parse_campaign(text, str(path))

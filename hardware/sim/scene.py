@@ -530,14 +530,9 @@ def _detector(doc: YamlDoc, node: yaml.Node) -> dict[str, Any]:
 
 def load_scene(path: str | Path) -> Scene:
     """Read a scene file; every mistake raises :class:`HardwareInputError` with path:line:col."""
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise HardwareInputError("scene file not found", str(path)) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise HardwareInputError(f"cannot read the scene file: {exc}", str(path)) from None
-    return parse_scene(text, str(path))
+    from hardware.textfile import read_text
+
+    return parse_scene(read_text(path, "scene"), str(path))
 
 
 # --------------------------------------------------------------------------- CLI shorthand

@@ -136,3 +136,19 @@ def test_object_outlines_seen_from_above():
     lying = object_outline(block, (0.0, 0.6, 0.0425), (t, 0.0, 0.0, t))
     ys = [y for _, y in lying]
     assert max(ys) - min(ys) == pytest.approx(0.20)
+
+
+@pytest.mark.parametrize("kind", ["scene", "rig config", "campaign"])
+def test_a_file_that_is_not_utf8_is_located_at_its_first_bad_byte(tmp_path, kind):
+    """One text reader for every file format: the byte that is not UTF-8, by line and column."""
+    from bt_blind.errors import UsageError
+    from bt_blind.experiments.campaignfile import load_campaign_file
+    from hardware.errors import HardwareInputError
+    from hardware.rig_config import load_rig_config
+
+    path = tmp_path / "latin1.yaml"
+    path.write_bytes(b"name: x\nobjects: []  # caf\xe9\n")
+    load = {"scene": load_scene, "rig config": load_rig_config, "campaign": load_campaign_file}
+    with pytest.raises((HardwareInputError, UsageError)) as e:
+        load[kind](path)
+    assert str(e.value) == f"{path}:2:19: not UTF-8 text"
