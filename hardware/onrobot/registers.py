@@ -39,8 +39,6 @@ __all__ = [
     "STATUS_S2_TRIGGERED",
     "STATUS_SAFETY_ERROR",
     "STATUS_SAFETY_MASK",
-    "READ_BLOCK_START",
-    "READ_BLOCK_COUNT",
     "LIMITS",
     "to_signed",
 ]
@@ -75,10 +73,6 @@ STATUS_S2_PUSHED = 0x0010
 STATUS_S2_TRIGGERED = 0x0020  # safety circuit 2 active: no motion until power-cycled
 STATUS_SAFETY_ERROR = 0x0040  # a safety switch was pushed at power-on
 STATUS_SAFETY_MASK = STATUS_S1_TRIGGERED | STATUS_S2_TRIGGERED | STATUS_SAFETY_ERROR
-
-#: One read covers every state register: 258 .. 275.
-READ_BLOCK_START = FINGERTIP_OFFSET
-READ_BLOCK_COUNT = ACTUAL_WIDTH_WITH_OFFSET - FINGERTIP_OFFSET + 1
 
 #: model -> (max width in 1/10 mm, max force in 1/10 N)
 LIMITS = {"rg2": (1100, 400), "rg6": (1600, 1200)}

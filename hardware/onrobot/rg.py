@@ -3,14 +3,17 @@
 :class:`RGGripper` speaks the vendor register map (:mod:`hardware.onrobot.registers`)
 through pymodbus's synchronous TCP client:
 
-* ``move(width, force)`` writes target force, target width and the grip
-  command in one request (registers 0..2); the gripper ignores a grip while
-  it is busy, so a move during a motion first stops it and sends the new grip
-  when the busy flag clears (on the next :meth:`RGGripper.poll`);
+* one register per request, as both public RG6 drivers talk to the Compute
+  Box (function 3 with a count of 1, function 6): the device answers nothing
+  to a request it does not accept, so a block read could only time out;
+* ``move(width, force)`` writes target force, target width, then the grip
+  command (registers 0, 1, 2); the gripper ignores a grip while it is busy, so
+  a move during a motion first stops it and sends the new grip when the busy
+  flag clears (on the next :meth:`RGGripper.poll`);
 * ``stop()`` writes the stop command;
-* ``state()`` reads registers 258..275 in one request: actual width (with the
-  fingertip offset, register 275, or without it, 267), the busy and grip
-  detected bits of the status register 268;
+* ``state()`` reads the status register 268 (busy, grip detected, safety), the
+  actual width without the fingertip offset (267) and with it (275); the
+  fingertip offset (258) is read once, on :meth:`RGGripper.connect`;
 * a grip counts as detected only when the gripper says so *and* the width is
   above ``empty_width`` (the paper's grasp check: "the gripper's own failure
   detection combined with finger width below a threshold means empty");
@@ -33,11 +36,11 @@ __all__ = ["RGGripper", "RGStatus"]
 
 
 class RGStatus:
-    """One decoded read of the state registers."""
+    """One decoded read of the state registers (address -> value; a register not read is 0)."""
 
-    def __init__(self, block: list[int]) -> None:
+    def __init__(self, values: dict[int, int]) -> None:
         def at(addr: int) -> int:
-            return block[addr - reg.READ_BLOCK_START]
+            return int(values.get(addr, 0))
 
         self.raw_status = at(reg.STATUS)
         self.fingertip_offset = reg.to_signed(at(reg.FINGERTIP_OFFSET)) / 10000.0
@@ -115,6 +118,7 @@ class RGGripper:
         self._pending: tuple[int, int, int] | None = None
         self._t_cmd = -1e9
         self._force = 0.0
+        self._offset_raw = 0
         self.warnings: list[str] = []
 
     @property
@@ -141,6 +145,7 @@ class RGGripper:
                 f"gripper at {self.where}: cannot connect within {self.timeout:.1f} s "
                 "(is the Compute Box on, and gripper.ip / gripper.port right?)"
             )
+        self._offset_raw = self._read(reg.FINGERTIP_OFFSET)
         self.poll()
 
     def close(self) -> None:
@@ -148,35 +153,45 @@ class RGGripper:
         if self.client is not None:
             self.client.close()
 
-    def _read(self) -> list[int]:
+    def _read(self, address: int) -> int:
+        """One holding register (function 3, count 1)."""
         from pymodbus.exceptions import ModbusException
 
         try:
-            rr = self.client.read_holding_registers(
-                reg.READ_BLOCK_START, count=reg.READ_BLOCK_COUNT, device_id=self.unit
-            )
-        except (ModbusException, OSError) as exc:
-            raise RigFault(f"gripper at {self.where}: reading the state failed: {exc}") from None
-        if rr.isError():
-            raise RigFault(f"gripper at {self.where}: the device refused the state read: {rr}")
-        return list(rr.registers)
-
-    def _write(self, address: int, values: list[int]) -> None:
-        from pymodbus.exceptions import ModbusException
-
-        try:
-            if len(values) == 1:
-                rr = self.client.write_register(address, values[0], device_id=self.unit)
-            else:
-                rr = self.client.write_registers(address, values, device_id=self.unit)
+            rr = self.client.read_holding_registers(address, count=1, device_id=self.unit)
         except (ModbusException, OSError) as exc:
             raise RigFault(
-                f"gripper at {self.where}: writing register {address} failed: {exc}"
+                f"gripper at {self.where}: reading register {address} failed: {exc}"
             ) from None
         if rr.isError():
             raise RigFault(
-                f"gripper at {self.where}: the device refused the write to register {address}: {rr}"
+                f"gripper at {self.where}: the device refused the read of register {address}: {rr}"
             )
+        return int(rr.registers[0])
+
+    def _write(self, address: int, values: list[int]) -> None:
+        """Consecutive registers from ``address``, one request each (function 6)."""
+        from pymodbus.exceptions import ModbusException
+
+        for i, value in enumerate(values):
+            a = address + i
+            try:
+                rr = self.client.write_register(a, int(value), device_id=self.unit)
+            except (ModbusException, OSError) as exc:
+                raise RigFault(
+                    f"gripper at {self.where}: writing register {a} failed: {exc}"
+                ) from None
+            if rr.isError():
+                raise RigFault(
+                    f"gripper at {self.where}: the device refused the write to register {a}: {rr}"
+                )
+
+    def _read_state(self) -> dict[int, int]:
+        values = {
+            a: self._read(a) for a in (reg.STATUS, reg.ACTUAL_WIDTH, reg.ACTUAL_WIDTH_WITH_OFFSET)
+        }
+        values[reg.FINGERTIP_OFFSET] = self._offset_raw
+        return values
 
     # ------------------------------------------------------------------ polling
 
@@ -184,7 +199,7 @@ class RGGripper:
         """Read the state registers; send a queued grip once the gripper is no longer busy."""
         if self.client is None:
             raise RigFault(f"gripper at {self.where}: not connected")
-        self.status = RGStatus(self._read())
+        self.status = RGStatus(self._read_state())
         self._t_status = self.clock.now()
         if self._pending is not None and not self.status.busy:
             self._write(reg.TARGET_FORCE, list(self._pending))

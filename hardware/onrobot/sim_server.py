@@ -1,22 +1,29 @@
-"""A register model of the RG6 served over real Modbus TCP by pymodbus's own server.
+"""An RG6 behind a Compute Box, emulated at the wire: pymodbus's own Modbus TCP server.
 
 For tests (a real protocol exchange on loopback, not a mock of our client) and
 for users without a gripper::
 
     python -m hardware.onrobot.sim_server --port 5020          # then gripper.port: 5020
 
-:class:`RGRegisterModel` holds the gripper's registers (:mod:`hardware.onrobot.registers`)
-and moves the jaws in time: a grip command drives the width towards the
-target at ``speed``; the busy bit is set while moving; a grip command while
-busy is ignored (as the vendor documents); stop halts the jaws; an object of
-``object_width`` between the fingertips stops a closing motion at its width
-and sets the grip-detected bit. :class:`RGSimServer` serves the model with
-``pymodbus.server.ModbusTcpServer`` on its own asyncio loop in a background
-thread; the model is updated from a ``SimDevice`` action on every request.
+The register map here is written from OnRobot's RG2/RG6 Modbus TCP numbers on
+its own, not imported from the client's :mod:`hardware.onrobot.registers`, so a
+wrong address or command code in the client fails against it. As a Compute Box
+does, the server
 
-The model's fingertip arithmetic is an assumption (width with offset = width
-between the aluminium fingers minus twice the offset); the client only reads
-the registers the real gripper fills in.
+* answers only what the device accepts: reading one holding register (function
+  3, count 1) of the state registers, writing one (function 6) of the command
+  registers; any other request gets no reply at all (the client times out);
+* serves one client at a time: a second connection is closed at once;
+* can delay each reply (``reply_delay``, seconds; 0 by default: the device's
+  own latency is not modelled).
+
+:class:`RGRegisterModel` moves the jaws in time: a grip command drives the
+width towards the target at ``speed``; the busy bit is set while moving; a
+grip command while busy is ignored (as the vendor documents); stop halts the
+jaws; an object of ``object_width`` between the fingertips stops a closing
+motion at its width and sets the grip-detected bit. The model's fingertip
+arithmetic is an assumption (width with offset = width between the aluminium
+fingers minus twice the offset).
 """
 
 from __future__ import annotations
@@ -26,10 +33,29 @@ import asyncio
 import threading
 import time
 from collections.abc import Callable
+from typing import Any
 
-from hardware.onrobot import registers as reg
+__all__ = ["RGRegisterModel", "RGSimServer", "main", "DEVICE_ADDRESS"]
 
-__all__ = ["RGRegisterModel", "RGSimServer", "main"]
+#: The Compute Box's Modbus device address for the gripper (OnRobot: 65, 0x41).
+DEVICE_ADDRESS = 65
+# Command registers (write): target force (1/10 N), target width (1/10 mm), control.
+_TARGET_FORCE, _TARGET_WIDTH, _CONTROL = 0, 1, 2
+# State registers (read): fingertip offset, depth, relative depth, width, status, width
+# with the fingertip offset (1/10 mm; status a bit field).
+_FINGERTIP_OFFSET, _DEPTH, _RELATIVE_DEPTH = 258, 263, 264
+_WIDTH, _STATUS, _WIDTH_WITH_OFFSET = 267, 268, 275
+_READABLE = frozenset(
+    {_FINGERTIP_OFFSET, _DEPTH, _RELATIVE_DEPTH, _WIDTH, _STATUS, _WIDTH_WITH_OFFSET}
+)
+_WRITABLE = frozenset({_TARGET_FORCE, _TARGET_WIDTH, _CONTROL})
+# Control codes and status bits.
+_GRIP, _STOP, _GRIP_WITH_OFFSET = 0x0001, 0x0008, 0x0010
+_BUSY, _GRIP_DETECTED = 0x0001, 0x0002
+#: Safety circuit 1 triggered (status bit 3): no motion until power-cycled.
+S1_TRIGGERED = 0x0008
+#: model -> (max width 1/10 mm, max force 1/10 N).
+_LIMITS = {"rg2": (1100, 400), "rg6": (1600, 1200)}
 
 
 class RGRegisterModel:
@@ -45,7 +71,7 @@ class RGRegisterModel:
         object_width: float | None = None,
         time_fn: Callable[[], float] = time.monotonic,
     ) -> None:
-        max_w, max_f = reg.LIMITS[model]
+        max_w, max_f = _LIMITS[model]
         self.max_width = max_w / 10000.0
         self.max_force = max_f / 10.0
         self.speed = speed
@@ -62,7 +88,7 @@ class RGRegisterModel:
         self.lock = threading.Lock()
         self._t = time_fn()
 
-    def trigger_safety(self, bits: int = reg.STATUS_S1_TRIGGERED) -> None:
+    def trigger_safety(self, bits: int = S1_TRIGGERED) -> None:
         """Trip a safety circuit: the gripper stops and will not move again."""
         self.update()
         self.safety_bits |= bits
@@ -75,14 +101,14 @@ class RGRegisterModel:
         self.commands.append((control, force_reg, width_reg))
         if self.safety_bits:
             return
-        if control == reg.CMD_STOP:
+        if control == _STOP:
             self.target = self.width
             self.busy = False
             return
-        if control not in (reg.CMD_GRIP, reg.CMD_GRIP_WITH_OFFSET) or self.busy:
+        if control not in (_GRIP, _GRIP_WITH_OFFSET) or self.busy:
             return
         w = width_reg / 10000.0
-        if control == reg.CMD_GRIP_WITH_OFFSET:
+        if control == _GRIP_WITH_OFFSET:
             w += 2.0 * self.fingertip_offset
         self.target = min(max(w, 0.0), self.max_width)
         self.force = min(force_reg / 10.0, self.max_force)
@@ -121,38 +147,53 @@ class RGRegisterModel:
 
     def registers(self) -> dict[int, int]:
         """The state registers' current values."""
-        status = (
-            (reg.STATUS_BUSY if self.busy else 0)
-            | (reg.STATUS_GRIP_DETECTED if self.grip else 0)
-            | self.safety_bits
-        )
+        status = (_BUSY if self.busy else 0) | (_GRIP_DETECTED if self.grip else 0)
         return {
-            reg.FINGERTIP_OFFSET: round(self.fingertip_offset * 10000.0) & 0xFFFF,
-            reg.ACTUAL_WIDTH: round(self.width * 10000.0),
-            reg.STATUS: status,
-            reg.ACTUAL_WIDTH_WITH_OFFSET: round(self.width_at(self.width) * 10000.0) & 0xFFFF,
+            _FINGERTIP_OFFSET: round(self.fingertip_offset * 10000.0) & 0xFFFF,
+            _DEPTH: 0,
+            _RELATIVE_DEPTH: 0,
+            _WIDTH: round(self.width * 10000.0),
+            _STATUS: status | self.safety_bits,
+            _WIDTH_WITH_OFFSET: round(self.width_at(self.width) * 10000.0) & 0xFFFF,
         }
+
+
+def accepted(function_code: int, address: int, count: int) -> bool:
+    """Whether the Compute Box answers this request (else it gives no reply)."""
+    if function_code == 3:
+        return count == 1 and address in _READABLE
+    if function_code == 6:
+        return address in _WRITABLE
+    return False
 
 
 class RGSimServer:
     """Serves an :class:`RGRegisterModel` over Modbus TCP (pymodbus's server) from a background thread.
 
     ``port=0`` picks a free port; :attr:`port` is the real one after :meth:`start`.
-    Use as a context manager or call :meth:`start` / :meth:`stop`.
+    Use as a context manager or call :meth:`start` / :meth:`stop`. ``unanswered``
+    counts the requests the device gave no reply to, ``refused`` the connections
+    it closed because another client held it.
     """
 
     def __init__(
         self,
         host: str = "127.0.0.1",
         port: int = 0,
-        unit: int = reg.DEFAULT_UNIT,
+        unit: int = DEVICE_ADDRESS,
         model: RGRegisterModel | None = None,
+        *,
+        reply_delay: float = 0.0,
     ) -> None:
         self.host = host
         self.port = port
         self.unit = unit
         self.model = model or RGRegisterModel()
+        self.reply_delay = float(reply_delay)
         self.requests = 0
+        self.unanswered = 0
+        self.refused = 0
+        self.clients = 0
         self._loop: asyncio.AbstractEventLoop | None = None
         self._thread: threading.Thread | None = None
         self._ready = threading.Event()
@@ -172,36 +213,76 @@ class RGSimServer:
         with m.lock:
             self.requests += 1
             if set_values:
-                cur = {
-                    a: registers[a - start_address]
-                    for a in (reg.TARGET_FORCE, reg.TARGET_WIDTH, reg.CONTROL)
-                }
+                cur = {a: registers[a - start_address] for a in sorted(_WRITABLE)}
                 for i, v in enumerate(set_values):
                     cur[address + i] = int(v)
-                if address <= reg.CONTROL < address + count:
-                    m.command(cur[reg.CONTROL], cur[reg.TARGET_FORCE], cur[reg.TARGET_WIDTH])
+                if address == _CONTROL:
+                    m.command(cur[_CONTROL], cur[_TARGET_FORCE], cur[_TARGET_WIDTH])
             m.update()
             for a, v in m.registers().items():
                 registers[a - start_address] = v
         return None
 
-    def _device(self):
+    def _device(self) -> Any:
         from pymodbus.simulator import DataType, SimData, SimDevice
 
         return SimDevice(
             id=self.unit,
             simdata=[
-                SimData(reg.TARGET_FORCE, count=3, values=0, datatype=DataType.REGISTERS),
+                SimData(_TARGET_FORCE, count=3, values=0, datatype=DataType.REGISTERS),
                 SimData(256, count=24, values=0, datatype=DataType.REGISTERS, readonly=True),
             ],
             action=self._action,
         )
 
-    async def _serve(self) -> None:
+    def _server(self) -> Any:
+        """pymodbus's TCP server, with the Compute Box's policy in its request handler."""
         from pymodbus.server import ModbusTcpServer
+        from pymodbus.server.requesthandler import ServerRequestHandler
 
+        owner = self
+
+        class ComputeBoxHandler(ServerRequestHandler):
+            held = False
+
+            def callback_connected(self) -> None:
+                super().callback_connected()
+                if owner.clients >= 1:  # the device takes one client at a time
+                    owner.refused += 1
+                    self.transport.close()
+                    return
+                owner.clients += 1
+                self.held = True
+
+            def callback_disconnected(self, exc: Exception | None) -> None:
+                if self.held:
+                    owner.clients -= 1
+                    self.held = False
+                super().callback_disconnected(exc)
+
+            async def handle_request(self) -> None:
+                pdu = self.last_pdu
+                if pdu is None:
+                    return
+                count = int(getattr(pdu, "count", 1) or 1)
+                if not accepted(pdu.function_code, int(pdu.address), count):
+                    owner.unanswered += 1
+                    return  # no reply: the client times out
+                if owner.reply_delay > 0:
+                    await asyncio.sleep(owner.reply_delay)
+                await super().handle_request()
+
+        class ComputeBoxServer(ModbusTcpServer):
+            def callback_new_connection(self) -> ComputeBoxHandler:
+                return ComputeBoxHandler(
+                    self, self.trace_packet, self.trace_pdu, self.trace_connect
+                )
+
+        return ComputeBoxServer(self._device(), address=(self.host, self.port))
+
+    async def _serve(self) -> None:
         self._stopped = asyncio.Event()
-        server = ModbusTcpServer(self._device(), address=(self.host, self.port))
+        server = self._server()
         await server.serve_forever(background=True)
         try:
             self.port = server.transport.sockets[0].getsockname()[1]
@@ -260,7 +341,7 @@ def main(argv: list[str] | None = None) -> int:
         help="TCP port (default 5020; the real Compute Box uses 502)",
     )
     ap.add_argument(
-        "--unit", type=int, default=reg.DEFAULT_UNIT, help="Modbus device address (default 65)"
+        "--unit", type=int, default=DEVICE_ADDRESS, help="Modbus device address (default 65)"
     )
     ap.add_argument(
         "--object-width",

@@ -1,4 +1,8 @@
-"""The RG6 client against pymodbus's own Modbus TCP server holding a register model: a real exchange."""
+"""The RG6 client against an emulated Compute Box (pymodbus's own Modbus TCP server): a real exchange.
+
+The register numbers and command codes below are OnRobot's, written here as numbers (not
+taken from the client's ``registers`` module), so a wrong address in the client fails.
+"""
 
 from __future__ import annotations
 
@@ -8,9 +12,12 @@ import pytest
 
 from hardware.interfaces import RigFault
 from hardware.onrobot import RGGripper, RGRegisterModel, RGSimServer
-from hardware.onrobot import registers as reg
 
 from .conftest import free_port
+
+#: OnRobot's control codes (register 2).
+GRIP_WITH_OFFSET = 0x0010
+STOP = 0x0008
 
 
 def wait_idle(g: RGGripper, limit: float = 2.0):
@@ -36,8 +43,8 @@ def test_close_on_an_object_detects_the_grip(gripper: RGGripper, rg_server: RGSi
     assert s.width == pytest.approx(0.16) and not s.busy and not s.grasp_detected
     gripper.move(0.02, 40.0)
     assert gripper.state().busy
-    # One write of registers 0..2: force 400 (1/10 N), width 200 (1/10 mm), grip with offset.
-    assert rg_server.model.commands[-1] == (reg.CMD_GRIP_WITH_OFFSET, 400, 200)
+    # Registers 0, 1, 2: force 400 (1/10 N), width 200 (1/10 mm), 0x0010 grip with offset.
+    assert rg_server.model.commands[-1] == (GRIP_WITH_OFFSET, 400, 200)
     s = wait_idle(gripper)
     assert s.grasp_detected and s.width == pytest.approx(0.08, abs=1e-4) and s.force == 40.0
     gripper.move(0.15, 40.0)
@@ -73,9 +80,9 @@ def test_a_move_while_busy_stops_first_and_sends_the_grip_when_idle(
     assert gripper.status.busy
     gripper.move(0.12, 30.0)
     controls = [c[0] for c in rg_server.model.commands]
-    assert controls[-1] == reg.CMD_STOP
+    assert controls[-1] == STOP
     s = wait_idle(gripper)
-    assert rg_server.model.commands[-1] == (reg.CMD_GRIP_WITH_OFFSET, 300, 1200)
+    assert rg_server.model.commands[-1] == (GRIP_WITH_OFFSET, 300, 1200)
     assert s.width == pytest.approx(0.12, abs=1e-4)
 
 
@@ -92,7 +99,7 @@ def test_stop_halts_the_jaws(gripper: RGGripper, rg_server: RGSimServer) -> None
 
 def test_out_of_range_commands_are_clamped(gripper: RGGripper, rg_server: RGSimServer) -> None:
     gripper.move(0.5, 500.0)
-    assert rg_server.model.commands[-1] == (reg.CMD_GRIP_WITH_OFFSET, 1200, 1500)
+    assert rg_server.model.commands[-1] == (GRIP_WITH_OFFSET, 1200, 1500)
     assert "clamped" in gripper.warnings[-1]
 
 
@@ -139,3 +146,52 @@ def test_a_server_that_goes_away_is_a_rig_fault() -> None:
         for _ in range(3):
             g.poll()
     g.close()
+
+
+def test_the_client_asks_one_register_at_a_time(gripper: RGGripper, rg_server: RGSimServer):
+    """Every request the client sends is one the Compute Box answers (none left unanswered)."""
+    gripper.move(0.02, 40.0)
+    wait_idle(gripper)
+    gripper.stop()
+    assert rg_server.requests > 5 and rg_server.unanswered == 0
+
+
+def test_the_device_gives_no_reply_to_what_it_does_not_accept(rg_server: RGSimServer) -> None:
+    from pymodbus.client import ModbusTcpClient
+    from pymodbus.exceptions import ModbusException
+
+    c = ModbusTcpClient("127.0.0.1", port=rg_server.port, timeout=0.3, retries=0)
+    assert c.connect()
+    try:
+        assert c.read_holding_registers(268, count=1, device_id=65).registers[0] == 0
+        for request in (
+            lambda: c.read_holding_registers(258, count=18, device_id=65),  # a block read
+            lambda: c.write_register(268, 1, device_id=65),  # a state register is read-only
+            lambda: c.write_registers(0, [400, 200, 0x0010], device_id=65),  # function 16
+            lambda: c.read_holding_registers(100, count=1, device_id=65),  # no such register
+        ):
+            before = rg_server.unanswered
+            with pytest.raises(ModbusException):
+                r = request()
+                assert r.isError()  # pragma: no cover - an error reply would also fail here
+            assert rg_server.unanswered == before + 1
+    finally:
+        c.close()
+
+
+def test_a_second_client_is_turned_away(gripper: RGGripper, rg_server: RGSimServer) -> None:
+    """A Compute Box takes one client: the second cannot read the gripper; the first still can."""
+    other = RGGripper("127.0.0.1", rg_server.port, timeout=0.3)
+    with pytest.raises(RigFault, match=r"gripper at 127.0.0.1:\d+ \(Modbus device 65\)"):
+        other.connect()
+    other.close()
+    assert rg_server.refused >= 1
+    assert gripper.state().width == pytest.approx(0.16)
+
+
+def test_replies_slower_than_the_client_timeout_are_a_rig_fault() -> None:
+    with RGSimServer(model=RGRegisterModel(), reply_delay=0.5) as server:
+        g = RGGripper("127.0.0.1", server.port, timeout=0.2)
+        with pytest.raises(RigFault, match="reading register 258 failed"):
+            g.connect()
+        g.close()
