@@ -118,7 +118,7 @@ def _check_skin(config: Any, *, duration: float, timeout: float | None) -> dict:
 
     sc = config.skin
     names = [p.name for p in sc.pads]
-    receiver = UdpSkinReceiver(sc.host, sc.port, len(names))
+    receiver = UdpSkinReceiver(sc.host, sc.port, len(names), sender=sc.sender)
     receiver.start()
     try:
         time.sleep(duration)

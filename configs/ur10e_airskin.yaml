@@ -34,6 +34,8 @@ skin:
   transport: udp
   host: 0.0.0.0                 # listen on every interface for the skin controller's datagrams
   port: 50100
+  # sender: 192.168.1.20        # the skin controller's address: set it, and datagrams from
+  #                             # any other host are dropped (unset: any sender is taken)
   rate_hz: 30                   # the controller's sample rate
   stale_timeout: 0.5            # s without a datagram before the arm is stopped
   detector: {k: 4.0, threshold: 0.5, window: 30}

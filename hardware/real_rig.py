@@ -119,7 +119,7 @@ class RealRig:
 
         try:
             sc = config.skin
-            receiver = UdpSkinReceiver(sc.host, sc.port, len(sc.pads))
+            receiver = UdpSkinReceiver(sc.host, sc.port, len(sc.pads), sender=sc.sender)
             receiver.start()
             opened.append(receiver.close)
             gc = config.gripper

@@ -89,6 +89,8 @@ class SkinConfig:
     stale_timeout: float = 0.5
     detector: TouchParams = field(default_factory=TouchParams)
     pads: tuple[PadGeometry, ...] = ()
+    #: The skin controller's address; datagrams from any other are dropped (None: any).
+    sender: str | None = None
 
 
 @dataclass(frozen=True)
@@ -462,7 +464,7 @@ def _gripper(r: _Reader, node: yaml.Node | None) -> GripperConfig | None:
 def _skin(r: _Reader, node: yaml.Node | None) -> SkinConfig | None:
     if node is None:
         return None
-    keys = ("transport", "host", "port", "rate_hz", "stale_timeout", "detector", "pads")
+    keys = ("transport", "host", "port", "sender", "rate_hz", "stale_timeout", "detector", "pads")
     m = r.mapping(node, "skin", keys, required=("pads",))
     if m is None:
         return None
@@ -509,6 +511,7 @@ def _skin(r: _Reader, node: yaml.Node | None) -> SkinConfig | None:
         stale_timeout=r.number(m, "stale_timeout", "skin", 0.5, lo=0.01, hi=60.0),
         detector=detector,
         pads=tuple(pads),
+        sender=r.host(m, "sender", "skin", None),
     )
 
 

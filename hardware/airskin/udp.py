@@ -111,12 +111,27 @@ class UdpSkinReceiver:
     ``start()`` binds (a clear :class:`RigFault` if the port is taken);
     ``drain()`` returns the frames received since the last call, oldest first;
     ``age()`` is the seconds since the last good frame (None before the first).
+    With ``sender`` set, only datagrams from that address are taken; the others
+    are counted (``foreign``) and dropped, so a second device on the network
+    cannot feed the touch detectors.
     """
 
-    def __init__(self, host: str, port: int, n_pads: int, *, queue_size: int = 512) -> None:
+    def __init__(
+        self,
+        host: str,
+        port: int,
+        n_pads: int,
+        *,
+        queue_size: int = 512,
+        sender: str | None = None,
+    ) -> None:
         self.host = host
         self.port = port
         self.n_pads = n_pads
+        #: The skin controller's address: datagrams from any other are dropped (None: any).
+        self.sender = sender
+        self.foreign = 0
+        self.last_foreign: str | None = None
         self._sock: socket.socket | None = None
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
@@ -157,12 +172,17 @@ class UdpSkinReceiver:
         assert self._sock is not None
         while not self._stop.is_set():
             try:
-                data = self._sock.recv(65536)
+                data, addr = self._sock.recvfrom(65536)
             except TimeoutError:
                 continue
             except OSError:
                 if self._stop.is_set():
                     return
+                continue
+            if self.sender is not None and addr[0] != self.sender:
+                with self._lock:
+                    self.foreign += 1
+                    self.last_foreign = f"{addr[0]}:{addr[1]}"
                 continue
             now = time.monotonic()
             try:
@@ -204,6 +224,9 @@ class UdpSkinReceiver:
                 "dropped": self.dropped,
                 "malformed": self.malformed,
                 "last_error": self.last_error,
+                "sender": self.sender,
+                "foreign": self.foreign,
+                "last_foreign": self.last_foreign,
             }
 
     def close(self) -> None:

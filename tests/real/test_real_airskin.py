@@ -185,3 +185,39 @@ def test_the_sender_cli_sends_for_a_while(skin_link) -> None:
     wait_frames(rx, 5)
     assert rx.received >= 5
     assert UdpSkinSender  # the class the CLI uses
+
+
+def test_only_the_configured_sender_feeds_the_skin() -> None:
+    """With ``skin.sender`` set, a second device's datagrams are counted and dropped."""
+    import socket
+
+    from hardware.airskin.udp import encode_frame
+
+    rx = UdpSkinReceiver("127.0.0.1", 0, 10, sender="127.0.0.1")
+    rx.start()
+    intruder = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    intruder.bind(("127.0.0.2", 0))  # all of 127.0.0.0/8 is loopback: another host
+    tx = UdpSkinSender("127.0.0.1", rx.address[1])
+    try:
+        intruder.sendto(encode_frame(1, [9.0] * 10, time.monotonic()), rx.address)
+        tx.send([1.0] * 10)
+        wait_frames(rx, 1)
+        time.sleep(0.05)
+        assert [f.pressures[0] for f in rx.drain()] == [1.0]
+        stats = rx.stats()
+        assert stats["foreign"] == 1 and stats["last_foreign"].startswith("127.0.0.2:")
+        assert stats["sender"] == "127.0.0.1" and stats["received"] == 1
+    finally:
+        tx.close()
+        intruder.close()
+        rx.close()
+
+
+def test_the_config_names_the_sender(tmp_path) -> None:
+    text = EXAMPLE_CONFIG.read_text().replace(
+        "  # sender: 192.168.1.20", "  sender: 192.168.1.20\n  #"
+    )
+    path = tmp_path / "rig.yaml"
+    path.write_text(text)
+    assert load_rig_config(path).skin.sender == "192.168.1.20"
+    assert load_rig_config(EXAMPLE_CONFIG).skin.sender is None
