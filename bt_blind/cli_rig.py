@@ -130,6 +130,11 @@ def _check_skin(config: Any, *, duration: float, timeout: float | None) -> dict:
         hint = (
             f"; {stats['malformed']} malformed: {stats['last_error']}" if stats["malformed"] else ""
         )
+        if stats["foreign"]:
+            hint += (
+                f"; {stats['foreign']} from other hosts (last {stats['last_foreign']}), "
+                f"dropped: skin.sender is {stats['sender']}"
+            )
         raise RigFault(f"skin: no datagram on udp {stats['address']} within {duration:.1f} s{hint}")
     bank = TouchBank(names, sc.detector)
     for f in frames:
@@ -144,6 +149,8 @@ def _check_skin(config: Any, *, duration: float, timeout: float | None) -> dict:
         "expected_hz": sc.rate_hz,
         "dropped": stats["dropped"],
         "malformed": stats["malformed"],
+        "sender": stats["sender"],
+        "foreign": stats["foreign"],
         "fault_flag": bool(last.flags & 1),
         "pads": {
             n: {"pressure": round(float(v), 4), "contact": n in bank.contacts()}
