@@ -67,6 +67,15 @@ __all__ = [
 # --------------------------------------------------------------------------- memory
 
 
+class ProbeKind(Enum):
+    """What a probe line is for: searching for the object, or one of the rounds around it."""
+
+    SEARCH = "search"
+    ROUND1 = "round-1"
+    ROUND2 = "round-2"
+    ROUND3 = "round-3"
+
+
 class ProbePhase(Enum):
     """Where a shape probe is: searching for the object, found it, the probe rounds after."""
 
@@ -323,7 +332,7 @@ class ProbeShapeFT(DrivesArm):
         self.runner: LegRunner | None = None
         self.error: str | None = None
         self.records: list[sf.ProbeRecord] = []
-        self.queue: list[tuple[np.ndarray, np.ndarray, str, int]] = []
+        self.queue: list[tuple[np.ndarray, np.ndarray, ProbeKind, int]] = []
         self.side_hits: list[sf.ProbeRecord] = []
         self.last_rec: sf.ProbeRecord | None = None
         self.first: tuple[sf.ProbeRecord, bool] | None = None
@@ -371,7 +380,7 @@ class ProbeShapeFT(DrivesArm):
             if self.mem.free.covers(band):
                 self.notes.append(f"line x={x:.3f} skipped (known free)")
                 continue
-            self.queue.append((s, e, "search", 0))
+            self.queue.append((s, e, ProbeKind.SEARCH, 0))
         self._start_next()
 
     def _probe_legs(self, start: np.ndarray, end: np.ndarray) -> list[Leg]:
@@ -488,11 +497,11 @@ class ProbeShapeFT(DrivesArm):
             s, e, kind, tries = self.queue.pop(0)
             t = self._reachable_start(s, e)
             if t is None:
-                self.notes.append(f"{kind} probe start unreachable")
+                self.notes.append(f"{kind.value} probe start unreachable")
                 continue
             if np.linalg.norm(t - s) > 1e-9:
                 self.notes.append(
-                    f"{kind} probe start pulled {np.linalg.norm(t - s) * 100:.0f} cm in"
+                    f"{kind.value} probe start pulled {np.linalg.norm(t - s) * 100:.0f} cm in"
                 )
                 s = t
             self.current = (s, e, kind, tries)
@@ -542,13 +551,13 @@ class ProbeShapeFT(DrivesArm):
                 self.mem.free.carve_band(s, stop, self.params.half_width * 0.8)
                 self.emit(
                     "ft_contact",
-                    f"{kind} probe: contact at ({stop[0]:.3f}, {stop[1]:.3f})",
+                    f"{kind.value} probe: contact at ({stop[0]:.3f}, {stop[1]:.3f})",
                     p=stop,
                     v=rec.d,
                     force=float(np.linalg.norm(f)),
                     normal=normal,
                 )
-                if kind == "search":
+                if kind is ProbeKind.SEARCH:
                     self.queue.clear()  # found: converge on it
                     self.phase = ProbePhase.FOUND
             elif r is LegOutcome.DONE:
@@ -566,15 +575,15 @@ class ProbeShapeFT(DrivesArm):
                     # Landed on the object: start this probe further out (a search line
                     # by more: the object may reach past the footprint's far side).
                     d = geo.unit(e - s)
-                    s2 = s - d * (0.08 if kind == "search" else 0.06)
+                    s2 = s - d * (0.08 if kind is ProbeKind.SEARCH else 0.06)
                     self.queue.insert(0, (s2, e, kind, tries + 1))
                 else:
-                    self.notes.append(f"{kind} probe landed on something")
+                    self.notes.append(f"{kind.value} probe landed on something")
             elif r is LegOutcome.GUARDED:
                 self.last_rec = None
-                self.notes.append(f"{kind} probe bumped into something on the way")
+                self.notes.append(f"{kind.value} probe bumped into something on the way")
             else:
-                self.notes.append(f"{kind} probe: {self.runner.error}")
+                self.notes.append(f"{kind.value} probe: {self.runner.error}")
             self._start_next()
 
     def _dirs(self, base: float, offsets: list[float]) -> list[float]:
@@ -605,7 +614,7 @@ class ProbeShapeFT(DrivesArm):
                 c0 = face + d1 * 0.045
             self.guess = c0
             dirs = self._dirs(self.d1, [90.0, -90.0, 180.0])
-            self._queue_round(c0, dirs, "round-1", p.standoff + 0.05)
+            self._queue_round(c0, dirs, ProbeKind.ROUND1, p.standoff + 0.05)
             self.phase = ProbePhase.ROUND1
             self._start_next()
             return None
@@ -615,7 +624,7 @@ class ProbeShapeFT(DrivesArm):
                 # A poor fit: probe square to the fitted faces through its centre, refit.
                 c = fit.shape.c
                 yaw = math.degrees(fit.shape.yaw)
-                self._queue_round(c, [yaw, yaw + 90.0, yaw + 180.0, yaw + 270.0], "round-3")
+                self._queue_round(c, [yaw, yaw + 90.0, yaw + 180.0, yaw + 270.0], ProbeKind.ROUND3)
                 self.phase = ProbePhase.ROUND3
                 self._start_next()
                 return None
@@ -626,7 +635,7 @@ class ProbeShapeFT(DrivesArm):
                 c1 = self.guess
             self.guess = c1
             dirs = self._dirs(self.d1, [45.0, 135.0, -45.0, -135.0])
-            self._queue_round(c1, dirs, "round-2")
+            self._queue_round(c1, dirs, ProbeKind.ROUND2)
             self.phase = ProbePhase.ROUND2
             self._start_next()
             return None
@@ -659,7 +668,7 @@ class ProbeShapeFT(DrivesArm):
         return Status.RUNNING
 
     def _queue_round(
-        self, c: np.ndarray, dirs: list[float], kind: str, standoff: float | None = None
+        self, c: np.ndarray, dirs: list[float], kind: ProbeKind, standoff: float | None = None
     ) -> None:
         p = self.params
         so = p.standoff if standoff is None else standoff

@@ -131,7 +131,9 @@ def to_btcpp_xml(tree: LoadedTree, registry: Registry | None = None) -> str:
     model = ET.SubElement(root, "TreeNodesModel")
     for tag, (kind, node) in sorted(custom.items()):
         el = ET.SubElement(model, kind, ID=tag)
-        name = tag.removeprefix(BUILTIN_PREFIX) if kind == "Action" else tag
+        name = tag
+        if kind == "Action" and tag.removeprefix(BUILTIN_PREFIX) in BTCPP_BUILTINS:
+            name = tag.removeprefix(BUILTIN_PREFIX)
         if kind != "Action" or name not in reg:
             for k in node.params:
                 if k != "name":

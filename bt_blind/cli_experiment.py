@@ -199,6 +199,19 @@ def _check_sim(specs: list[Any]) -> None:
             raise UsageError(f"campaign scene: {e}") from None
 
 
+def _configs_digest(campaign: Any) -> str:
+    """A digest of the campaign's configurations (labels, trees, objects, scene settings):
+    a results directory made from an edited campaign file is not resumed as if unchanged."""
+    import hashlib
+    import json
+
+    configs = [
+        [c.label, c.tree, [p.to_json() for p in c.objects], c.scene] for c in campaign.configs()
+    ]
+    text = json.dumps([campaign.tree, campaign.max_time, configs], sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
 def cmd_experiment(args: argparse.Namespace) -> int:
     """Run (or resume) a campaign; 0 when every run is recorded, 1 when some errored, 130 on Ctrl-C."""
     from rich.console import Console
@@ -244,6 +257,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         raise UsageError(f"--workers must be >= 0 (got {workers})")
     manifest = {
         "campaign": campaign.name,
+        "configs": _configs_digest(campaign),
         "seed": seed,
         "tree": args.tree or campaign.tree,
         "overrides": overrides,

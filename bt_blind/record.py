@@ -57,6 +57,7 @@ class VideoRecorder:
         self._next_t = 0.0
         self._gif: list[Any] = []
         self._mp4: Any = None
+        self._last: Any = None
         self._t0 = 0.0
 
     # ------------------------------------------------------------------ runner hooks
@@ -81,10 +82,14 @@ class VideoRecorder:
         self._frame(runner)
 
     def on_tick(self, runner: Any) -> None:
-        """Take every frame whose time has come (one per tick at most rates)."""
+        """Take every frame whose time has come; when ticks are further apart than frames,
+        the picture is repeated, so the video still plays in rig time."""
         t = float(runner.rig.clock.now()) - self._t0
-        if t + 1e-9 >= self._next_t:
-            self._frame(runner)
+        if t + 1e-9 < self._next_t:
+            return
+        self._frame(runner)
+        while t + 1e-9 >= self._next_t:
+            self._repeat()
 
     def on_event(self, runner: Any, event: Any) -> None:
         """Events are not drawn (the caption names the running node)."""
@@ -120,9 +125,17 @@ class VideoRecorder:
         draw.rectangle((0, 0, self.size[0], 16), fill=(20, 20, 20))
         draw.text((4, 2), f"t = {t:7.2f} s   {where}", fill=(255, 255, 255))
         if self._mp4 is not None:
-            self._mp4.send(img.tobytes())
+            self._last = img.tobytes()
         else:
-            self._gif.append(img.convert("P", palette=Image.Palette.ADAPTIVE, colors=128))
+            self._last = img.convert("P", palette=Image.Palette.ADAPTIVE, colors=128)
+        self._repeat()
+
+    def _repeat(self) -> None:
+        """Write the last picture as the next frame."""
+        if self._mp4 is not None:
+            self._mp4.send(self._last)
+        else:
+            self._gif.append(self._last)
         self.frames += 1
         self._next_t = self.frames / self.fps
 

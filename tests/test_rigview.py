@@ -120,10 +120,16 @@ def test_ports_go_through_blackboard_clients_which_are_unregistered_after_a_run(
             self.write("count", n)
             return Status.SUCCESS if n >= self.read("limit", 3) else Status.RUNNING
 
+    py_trees.blackboard.Blackboard.clear()
     b = Counter(name="c")
     with pytest.raises(AttributeError):
         b.bb.set("/limit", 5)  # an input: read-only for this behaviour
+    b.setup(rig=None)
+    statuses = [b.tick_once() or b.status for _ in range(3)]
+    assert statuses == [Status.RUNNING, Status.RUNNING, Status.SUCCESS]
+    assert py_trees.blackboard.Blackboard.get("/count") == 3  # read back and written again
     b.shutdown()
+    py_trees.blackboard.Blackboard.clear()
     before = set(py_trees.blackboard.Blackboard.clients)
     result = run_tree("examples/hello", rig=None, max_time=5.0)
     assert result.status == "SUCCESS"

@@ -540,12 +540,7 @@ def _reason_of(r: dict) -> str | None:
 
 def _reasons(rows: Sequence[dict], top: int = 5) -> list[tuple[str, int]]:
     """The most frequent failure reasons among runs that did not bin every object."""
-    c = Counter(
-        reason
-        for r in rows
-        if (r.get("status") != "SUCCESS" or (r.get("success") or 1.0) < 1.0)
-        and (reason := _reason_of(r))
-    )
+    c = Counter(reason for r in rows if _failed(r) and (reason := _reason_of(r)))
     return c.most_common(top)
 
 
@@ -884,9 +879,13 @@ def reproduce_command(r: dict) -> str | None:
     args = ["bt-blind", "run", str(r.get("tree"))]
     for o in scene.get("objects", []):
         x, y = o["xy"]
-        args += ["--object", f"{o['type']}:{x:g},{y:g},{float(o.get('yaw_deg', 0.0)):g}"]
+        yaw = float(o.get("yaw_deg", 0.0))
+        args += ["--object", f"{o['type']}:{float(x)!r},{float(y)!r},{yaw!r}"]
     if not scene.get("objects"):
-        args += ["--scene", "scenes/empty.yaml"]
+        empty = Path(__file__).resolve().parents[2] / "scenes" / "empty.yaml"
+        if not empty.is_file():  # an installed copy without the repository's scenes/
+            return None
+        args += ["--scene", str(empty)]
     args += ["--seed", str(r.get("seed")), "--max-time", f"{float(r.get('max_time_s', 600)):g}"]
     for k, v in sorted((r.get("overrides") or {}).items()):
         args += ["--set", f"{k}={v}"]

@@ -130,6 +130,7 @@ class UdpSkinReceiver:
         self.n_pads = n_pads
         #: The skin controller's address: datagrams from any other are dropped (None: any).
         self.sender = sender
+        self._sender_ip: str | None = None
         self.foreign = 0
         self.last_foreign: str | None = None
         self._sock: socket.socket | None = None
@@ -162,6 +163,15 @@ class UdpSkinReceiver:
             raise RigFault(
                 f"skin: cannot listen for UDP on {self.host}:{self.port}: {exc.strerror or exc}"
             ) from None
+        self._sender_ip = None
+        if self.sender is not None:
+            try:
+                self._sender_ip = socket.gethostbyname(self.sender)
+            except OSError as exc:
+                sock.close()
+                raise RigFault(
+                    f"skin: cannot resolve skin.sender '{self.sender}': {exc.strerror or exc}"
+                ) from None
         sock.settimeout(0.05)
         self._sock = sock
         self._stop.clear()
@@ -179,7 +189,7 @@ class UdpSkinReceiver:
                 if self._stop.is_set():
                     return
                 continue
-            if self.sender is not None and addr[0] != self.sender:
+            if self._sender_ip is not None and addr[0] != self._sender_ip:
                 with self._lock:
                     self.foreign += 1
                     self.last_foreign = f"{addr[0]}:{addr[1]}"

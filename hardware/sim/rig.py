@@ -244,6 +244,7 @@ class SimRig:
         self._ft_n = 0
         self.raw_arm = SimArm(p, c, self.robot, self.clock.now)
         self._link_cache: dict[int, np.ndarray] = {}
+        self._painted: Scene | None = None  # the recording colours, set again on every build
         self.skin = SimSkin(
             {name: self.robot.link_index[name] for name in PAD_LINKS},
             self._link_matrix,
@@ -434,6 +435,7 @@ class SimRig:
                 self.robot.body, k, float(qa[k]), 0.0, physicsClientId=self._client
             )
         self.raw_arm.reset()
+        self._link_cache.clear()
         self.skin.moved()
 
     def add_box(
@@ -482,7 +484,7 @@ class SimRig:
         their colours. For ``bt-blind run --record``; never read by behaviours.
         """
         p, c = self._p, self._client
-        if getattr(self, "_painted", None) is not self.scene:
+        if self._painted is not self.scene:
             for otype, body in self._objects:
                 p.changeVisualShape(
                     body, -1, rgbaColor=list(OBJECT_TYPES[otype].rgba), physicsClientId=c

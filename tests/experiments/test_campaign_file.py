@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import os
 import subprocess
 import sys
@@ -23,6 +22,7 @@ from bt_blind.experiments.campaigns import (
     shipped_campaigns,
 )
 from bt_blind.experiments.runone import scene_for
+from bt_blind.ticklog import read_log
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -264,7 +264,7 @@ def test_logs_of_failed_runs_are_kept_and_plotted_others_get_a_command(tmp_path)
     assert (
         "[plot](plots/quick-00001.png)" in report and (out / "plots" / "quick-00001.png").is_file()
     )
-    # Without logs: the report's command runs the same run again, to the tick.
+    # Without logs: the report's command runs the same run again, event for event.
     plain = tmp_path / "plain"
     res = _cli("experiment", str(path), "--workers", "0", "--limit", "2", "--out", str(plain))
     assert res.returncode == 0, res.stderr
@@ -273,15 +273,24 @@ def test_logs_of_failed_runs_are_kept_and_plotted_others_get_a_command(tmp_path)
     report = (plain / "report.md").read_text()
     line = next(x for x in report.splitlines() if x.startswith("| quick-00001 "))
     cmd = line.split("`")[1]
-    assert cmd.startswith("bt-blind run clear_table --object can:0.12,0.68,0 --seed ")
+    assert cmd.startswith("bt-blind run clear_table --object can:0.12,0.68,0.0 --seed ")
     args = cmd.split()[1:]  # after 'bt-blind'
-    again = _cli(*args, "--viz", "none", "--json", cwd=tmp_path)
+    again = _cli(*args, "--viz", "none", cwd=tmp_path)
     assert again.returncode in (0, 1), again.stderr
-    got = json.loads(again.stdout.strip().splitlines()[-1])
-    stored = read_results(plain / "results.jsonl")[1]
-    assert (got["ticks"], got["rig_time_s"], got["status"]) == (
-        stored["ticks"],
-        stored["rig_time_s"],
-        stored["status"],
-    )
-    assert (tmp_path / "quick-00001.jsonl").is_file()
+    replayed = read_log(tmp_path / "quick-00001.jsonl")
+    kept = read_log(out / "logs" / "quick-00001.jsonl")  # the same run, logged by the campaign
+
+    def story(log):
+        events = [(e["t"], e["kind"], e["message"]) for t in log.ticks for e in t.get("events", [])]
+        return len(log.ticks), events, [t["objects"] for t in log.truth]
+
+    assert story(replayed) == story(kept) and story(kept)[1]
+
+
+def test_an_edited_campaign_file_is_not_resumed_as_if_unchanged(tmp_path):
+    path = _write(tmp_path, "max_time: 5\nscenes: [{name: a, objects: []}]\n")
+    out = tmp_path / "out"
+    assert _cli("experiment", str(path), "--workers", "0", "--out", str(out)).returncode == 0
+    path.write_text("max_time: 5\nscenes: [{name: a, objects: [{type: can, xy: [0, 0.6]}]}]\n")
+    res = _cli("experiment", str(path), "--workers", "0", "--out", str(out))
+    assert res.returncode == 2 and "configs" in res.stderr and "use another --out" in res.stderr

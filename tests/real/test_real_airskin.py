@@ -221,3 +221,21 @@ def test_the_config_names_the_sender(tmp_path) -> None:
     path.write_text(text)
     assert load_rig_config(path).skin.sender == "192.168.1.20"
     assert load_rig_config(EXAMPLE_CONFIG).skin.sender is None
+
+
+def test_a_sender_given_by_name_is_resolved() -> None:
+    from hardware.interfaces import RigFault
+
+    rx = UdpSkinReceiver("127.0.0.1", 0, 10, sender="localhost")
+    rx.start()
+    tx = UdpSkinSender("127.0.0.1", rx.address[1])
+    try:
+        tx.send([1.0] * 10)
+        wait_frames(rx, 1)
+        assert rx.stats()["foreign"] == 0
+    finally:
+        tx.close()
+        rx.close()
+    bad = UdpSkinReceiver("127.0.0.1", 0, 10, sender="no-such-host.invalid")
+    with pytest.raises(RigFault, match="cannot resolve skin.sender 'no-such-host.invalid'"):
+        bad.start()

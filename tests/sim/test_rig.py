@@ -163,3 +163,15 @@ def test_placement_jitter_is_seeded_small_and_switchable() -> None:
         assert 0 < np.hypot(x - spec.xy[0], y - spec.xy[1]) <= 0.0075 * np.sqrt(2)
         assert abs(yaw - spec.yaw_deg) <= 2.5
     assert exact == [(o.xy[0], o.xy[1], o.yaw_deg) for o in objs]
+
+
+def test_a_teleported_arm_has_fresh_link_frames():
+    """The per-substep link cache is cleared when the arm is set to new joint angles."""
+    from hardware.sim import Scene, SimRig, stretched_q
+
+    with SimRig(Scene.default(), limits=None) as rig:
+        rig.advance(0.02)
+        before = rig.skin.footprint("forearm_bottom").corners
+        rig.set_joint_positions(stretched_q(0.8, 0.0))
+        after = rig.skin.footprint("forearm_bottom").corners
+        assert before != after

@@ -57,8 +57,9 @@ def test_the_log_holds_what_the_plot_needs(can_log):
     assert whys[0] == "start" and whys[-1] == "end" and "touched" in whys
     can = log.truth[0]["objects"][0]
     assert can["type"] == "can" and np.hypot(can["xy"][0], can["xy"][1] - 0.6) < 0.01
-    assert all("truth" not in json.dumps(line.get("bb", {})) for line in log.ticks)
-    # The estimate the robot made is within a centimetre of where the can stood.
+    bb_text = json.dumps([line.get("bb", {}) for line in log.ticks])
+    assert '"outline"' not in bb_text and '"tilt_deg"' not in bb_text  # truth stays off the bb
+    # The estimate the robot made is within 3 cm of where the can stood.
     est = np.asarray(items["centres"][0]["center"])
     assert np.linalg.norm(est - np.asarray(can["xy"])) < 0.03
 
