@@ -26,6 +26,7 @@ __all__ = [
     "LegRole",
     "action_leg",
     "LegRunner",
+    "gripper_idle",
     "raised_clear",
     "MoveHome",
     "MoveTo",
@@ -65,6 +66,11 @@ def orientation_quat(name: str, yaw_deg: float = 0.0) -> np.ndarray:
     if name == "lateral":
         return geo.lateral_grasp_quat(d)
     raise ValueError(f"unknown orientation {name!r} (expected down, forward or lateral)")
+
+
+def gripper_idle(gripper: Any) -> Callable[[], bool]:
+    """A leg's ``until``: the gripper has finished its motion (not busy)."""
+    return lambda: not gripper.state().busy
 
 
 class LegOutcome(Enum):

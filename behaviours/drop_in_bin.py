@@ -1,0 +1,538 @@
+"""The drop in the bin: carry the grasped object to the basket and let it go there.
+
+Paper, "Grasping": the object is moved to the bin. :class:`DropInBin` carries it
+upright (or tool-down), picks a drop spot clear of what is already in the
+basket (:mod:`behaviours.basket`), lowers it in, opens, and checks the release
+by what the gripper reports.
+"""
+
+import math
+from dataclasses import dataclass, replace
+from enum import Enum
+from typing import Any, Literal
+
+import numpy as np
+
+from behaviours import geometry as geo
+from behaviours.basket import GripperFootprint, Placed, drop_spot
+from behaviours.motion import (
+    TRANSIT_ACCEL,
+    TRANSIT_SPEED,
+    DrivesArm,
+    Leg,
+    LegOutcome,
+    LegRole,
+    _doc,
+    action_leg,
+    gripper_idle,
+)
+from bt_blind.behaviour import Port, Status
+from hardware.interfaces import Pose, rotation_matrix
+
+__all__ = ["DropInBin", "DropInBinParams", "DropStage"]
+
+
+class DropStage(Enum):
+    """Where a drop is: rising, carrying tool-down or upright, releasing over the basket."""
+
+    RISE = "rise"
+    TOOL_DOWN = "tool_down"
+    UPRIGHT = "upright"
+    RELEASE = "release"
+
+
+def _turned_about_z(q: Any, angle: float) -> tuple[tuple[float, ...], np.ndarray]:
+    """A tool orientation turned by ``angle`` (rad) about the vertical: quaternion, matrix."""
+    c, s_ = math.cos(angle), math.sin(angle)
+    R = np.array([[c, -s_, 0.0], [s_, c, 0.0], [0.0, 0.0, 1.0]]) @ rotation_matrix(q)
+    return tuple(float(v) for v in geo.tool_quat(R[:, 2], R[:, 1])), R
+
+
+@dataclass(frozen=True)
+class DropInBinParams:
+    """Parameters of :class:`DropInBin`."""
+
+    lift: float = _doc(0.12, "First rise by this much (m), at least to carry_z.")
+    carry_z: float = _doc(0.3, "Carry height of the TCP (m): room to pitch the tool down.")
+    drop_z: float | None = _doc(None, "TCP height above the basket (m); default the workspace's.")
+    speed: float = _doc(TRANSIT_SPEED, "Carry speed (m/s).")
+    accel: float = _doc(TRANSIT_ACCEL, "Carry acceleration (m/s^2).")
+    min_width: float = _doc(0.01, "A width below this means the jaws are empty (m).")
+    force: float = _doc(40.0, "Force for opening (N).")
+    settle: float = _doc(0.3, "Rig seconds to wait after opening before the check.")
+    lost_ticks: int = _doc(
+        25, "Ticks in a row without grasp detection that mean the object was lost."
+    )
+    lost_closing: float | None = _doc(
+        None,
+        "If set: missing grasp detection means lost only once the jaws have also closed this "
+        "much (m) past their width at the start of the carry (a force-controlled grip closes "
+        "on an object that slips out); a heavy block swung fast loses finger contact for a "
+        "while but stays between the jaws. None: the detection alone.",
+    )
+    carry: Literal["upright", "tool_down"] = _doc(
+        "upright",
+        "upright: keep the lateral grasp's orientation and swing the arm about its base to the "
+        "basket, so the object stays standing in the jaws; tool_down: pitch the tool down "
+        "first (the object then hangs from the fingers, which a diagonal grasp may not hold).",
+    )
+    joint_speed: float = _doc(1.0, "upright carry: base speed of the swing (rad/s).")
+    joint_accel: float = _doc(1.5, "upright carry: base acceleration of the swing (rad/s^2).")
+    hold_depth: float = _doc(
+        0.035,
+        "upright carry: the object sits about this far behind the TCP along the approach (m; "
+        "the middle of the fingers); the "
+        "drop puts the object, not the TCP, over the basket's centre.",
+    )
+    place_z: float = _doc(
+        0.17,
+        "upright carry: lower the TCP to this height over the basket before opening (m): the "
+        "gripper body clears the basket's 10 cm walls and the object drops only a few cm.",
+    )
+    place_speed: float = _doc(0.15, "upright carry: speed of the lowering into the basket (m/s).")
+    place_force: float = _doc(
+        6.0,
+        "upright carry: the lowering stops where the held object meets something (a force "
+        "this large on the wrist F/T, zeroed over the basket; N) -- an object binned before.",
+    )
+    object_radius: float = _doc(
+        0.055,
+        "upright carry: least footprint radius (m) of a held object in the basket; the closed "
+        "jaw width's half plus 5 mm when that is larger.",
+    )
+    wall_margin: float = _doc(
+        0.035,
+        "upright carry: keep a dropped object's disc this far (m) inside the basket's outer "
+        "size: the wall's thickness and 2.5 cm for where the object really sits in the jaws "
+        "(a windex 1.3 cm deeper than hold_depth stood on the wall's top and tipped out).",
+    )
+    stack_tolerance: float = _doc(
+        0.05,
+        "upright carry: a lowering that stops this much above place_z (m) met an object "
+        "binned before; that place is marked taken and the next spot is tried (three at "
+        "most) before letting go there.",
+    )
+    release_gap: float | None = _doc(
+        None,
+        "upright carry: open only this much (m) wider than the held object at the release, "
+        "not fully, so the opened fingers need less room among the objects binned before; "
+        "None opens fully.",
+    )
+    max_turn_deg: float = _doc(
+        0.0,
+        "upright carry: over the basket the tool may turn about the vertical by up to this "
+        "much (deg): first to an approach along the basket's x or y axis (the one pointing "
+        "further from the robot first; objects and fingers in line with the walls pack "
+        "tighter), then not at all, then both ways in turn_step_deg steps; the first whose "
+        "drop spot keeps clear of the objects binned before is taken. 0: never turn.",
+    )
+    turn_step_deg: float = _doc(30.0, "upright carry: step of those turns (deg).")
+    turn_speed: float = _doc(
+        0.2,
+        "upright carry: speed (m/s) of the line over the basket when it turns the tool: a "
+        "fast turn swings a heavy object out of the jaws.",
+    )
+    backoff: float = _doc(
+        0.12,
+        "upright carry: after opening, pull the fingers back along the approach this far (m) "
+        "before rising, so nothing of the object (a bottle's overhanging head) rests on them.",
+    )
+
+
+class DropInBin(DrivesArm):
+    """Carry the grasped object to the basket, release it, confirm it left the gripper.
+
+    Paper: "until a successful grasp is detected -- and then the object is
+    moved to a bin". FAILURE "object lost in transit" if the grasp is lost on
+    the way; FAILURE if the object is still held after opening.
+    """
+
+    NAME = "DropInBin"
+    Params = DropInBinParams
+    NEEDS = ("arm", "gripper")
+    INPUTS = {
+        "grasp_depth": Port(
+            "float",
+            "Optional: the held object's size along the grasp's approach (m; RankedGrasp's). "
+            "With it the object's footprint in the basket is a rectangle (this by the jaw "
+            "width), not a disc.",
+        ),
+    }
+
+    def setup(self, **kwargs: Any) -> None:
+        """A new run: the basket is empty."""
+        super().setup(**kwargs)
+        self._placed: list[Placed] = []
+
+    def initialise(self) -> None:
+        """Plan: rise, carry to the basket (guarded by the grasp), open, settle."""
+        p = self.params
+        if not hasattr(self, "_placed"):
+            self._placed = []
+        ws = self.rig.workspace
+        g = self.rig.gripper
+        here = self.rig.arm.tcp_pose()
+        self.drop_z = p.drop_z if p.drop_z is not None else ws.basket_drop_z
+        self.high = max(float(here.xyz[2]) + p.lift, self.drop_z, p.carry_z)
+        self.lost = False
+
+        self.misses = 0
+        self.empty = 0
+        self.over_basket = False
+        width = float(g.state().width)
+        self.radius = max(p.object_radius, width / 2.0 + 0.005)
+        depth = self.read("grasp_depth", None)
+        self.half: tuple[float, float] | None = None
+        if depth is not None and float(depth) > 0.0:
+            self.half = (float(depth) / 2.0 + 0.005, width / 2.0 + 0.005)
+        full = GripperFootprint()
+        self.open_width = float(g.max_width)
+        self.footprint = full
+        if p.release_gap is not None:
+            self.open_width = min(self.open_width, width + p.release_gap)
+            finger = full.finger_half - float(g.max_width) / 2.0  # a finger's thickness
+            self.footprint = replace(full, finger_half=self.open_width / 2.0 + finger)
+
+        def lost() -> bool:
+            # Jaws closing past min_width: the object slipped out (3 ticks in a
+            # row); the contact-based detection alone flickers in motion, so it
+            # must fail lost_ticks ticks in a row. Over the basket it is not
+            # consulted: a held object pressed onto one binned before loses
+            # finger contact for a while, and one that slips there is binned.
+            st = g.state()
+            self.empty = self.empty + 1 if st.width <= p.min_width else 0
+            if self.over_basket:
+                self.misses = 0
+            else:
+                self.misses = 0 if st.grasp_detected else self.misses + 1
+            missed = self.misses >= p.lost_ticks
+            if missed and p.lost_closing is not None:
+                missed = st.width < width - p.lost_closing
+            self.lost = self.empty >= 3 or missed
+            return self.lost
+
+        self.guard = lost
+        rise = Leg(
+            here.with_position((here.xyz[0], here.xyz[1], self.high)),
+            p.speed,
+            p.accel,
+            guard=lost,
+            label="rise",
+        )
+        # A grasp from above (the tool already points down) has nothing to keep upright.
+        from_above = float(rotation_matrix(here.q)[2, 2]) < -0.7
+        if p.carry == "upright" and not from_above:
+            self.stage = DropStage.RISE
+            self.runner = self.run_legs([rise])
+        else:
+            self.stage = DropStage.TOOL_DOWN
+            self.runner = self.run_legs([rise, *self._tool_down_legs()])
+
+    def _release(self, width: float | None = None) -> Leg:
+        g = self.rig.gripper
+        w = g.max_width if width is None else width
+        return action_leg(
+            lambda: g.move(w, self.params.force),
+            "release",
+            until=gripper_idle(g),
+            dwell=self.params.settle,
+        )
+
+    def _tool_down_legs(self) -> list[Leg]:
+        """Pitch the tool down where it is, carry high to the basket, lower, release.
+
+        Pitching down in place about the jaw axis never meets the UR wrist
+        singularity (tool axis parallel to the shoulder axes), whatever the
+        lateral grasp's direction; the object then hangs from the fingers.
+        """
+        p = self.params
+        here = self.rig.arm.tcp_pose()
+        bx, by = self.rig.workspace.basket_xy
+        jaw = rotation_matrix(here.q)[:, 1]
+        down = Pose(
+            (float(here.xyz[0]), float(here.xyz[1]), max(self.high, float(here.xyz[2]))),
+            tuple(float(v) for v in geo.tool_quat((0.0, 0.0, -1.0), jaw)),
+        )
+        high = float(down.xyz[2])
+        return [
+            Leg(down, p.speed, p.accel, guard=self.guard, label="tool down"),
+            Leg(
+                down.with_position((bx, by, high)),
+                p.speed,
+                p.accel,
+                guard=self.guard,
+                label="carry",
+            ),
+            Leg(
+                down.with_position((bx, by, self.drop_z)),
+                p.speed,
+                p.accel,
+                guard=self.guard,
+                label="over basket",
+                role=LegRole.OVER_BASKET,
+            ),
+            self._release(),
+        ]
+
+    def _upright_legs(self) -> list[Leg]:
+        """Swing about the base (joint 1 only) towards the basket, then a line over it.
+
+        Turning the base alone carries the whole arm round the vertical axis:
+        the tool stays horizontal and keeps its angle to the radial direction,
+        so the object stays upright and the wrist never nears the singularity
+        the lateral grasp already kept clear of.
+        """
+        p = self.params
+        arm = self.rig.arm
+        here = arm.tcp_pose()
+        q = np.asarray(arm.joint_positions(), dtype=float)
+        bx, by = self.rig.workspace.basket_xy
+        turn = math.atan2(by, bx) - math.atan2(float(here.xyz[1]), float(here.xyz[0]))
+        turn = (turn + math.pi) % (2.0 * math.pi) - math.pi
+        q1 = q.copy()
+        q1[0] += turn
+        quat, R = _turned_about_z(here.q, turn)
+        approach = geo.unit(R[:2, 2])
+        self.quat = self.quat0 = quat
+        self.approach_xy = self.approach0 = approach
+        self.spot_tries = 0
+        self.no_turn = False
+        self.turned = False
+        self.taken: list[Placed] = []
+        return [
+            Leg(here, p.joint_speed, p.joint_accel, guard=self.guard, label="swing", joints=q1),
+            *self._spot_legs(),
+        ]
+
+    def _spot_legs(self) -> list[Leg]:
+        """Over the next drop spot in the basket (high), zero the F/T, lower until placed.
+
+        The spot (:func:`behaviours.basket.drop_spot`) keeps the object, the
+        opened fingers and the gripper body clear of the objects binned before
+        and of places a lowering found taken, filling the basket from its far
+        side.
+        """
+        p = self.params
+        ws = self.rig.workspace
+        place = min(max(p.place_z, float(ws.table_z) + 0.05), self.drop_z)
+        turns = [0.0]
+        if p.max_turn_deg > 0.0 and p.turn_step_deg > 0.0 and not self.no_turn:
+            # First the turns that point the approach along the basket's x or y axis, the
+            # one further from the robot first: objects and fingers in line with the walls
+            # pack tighter than turned ones, and the body stays on the robot's side.
+            ang = math.degrees(math.atan2(self.approach0[1], self.approach0[0]))
+            r = geo.unit(ws.basket_xy)
+            axes = sorted(
+                (0.0, 90.0, 180.0, -90.0),
+                key=lambda a: (
+                    -(math.cos(math.radians(a)) * r[0] + math.sin(math.radians(a)) * r[1])
+                ),
+            )[:2]
+            aligned = [((a - ang + 180.0) % 360.0) - 180.0 for a in axes]
+            turns = [t for t in aligned if abs(t) <= p.max_turn_deg] + turns
+            for k in range(1, int(p.max_turn_deg / p.turn_step_deg + 1e-9) + 1):
+                turns += [k * p.turn_step_deg, -k * p.turn_step_deg]
+        best: tuple[float, np.ndarray, np.ndarray, tuple[float, ...]] | None = None
+        for turn in turns:
+            a = math.radians(turn)
+            c, s_ = math.cos(a), math.sin(a)
+            approach = np.array([[c, -s_], [s_, c]]) @ self.approach0
+            quat = self.quat0 if turn == 0.0 else _turned_about_z(self.quat0, a)[0]
+            spot, g = drop_spot(
+                ws.basket_xy,
+                ws.basket_size,
+                approach,
+                self.radius,
+                [*self._placed, *self.taken],
+                hold_depth=p.hold_depth,
+                gripper=self.footprint,
+                wall_margin=p.wall_margin,
+                fill=ws.basket_xy,  # radial from the robot's base, at the origin
+                half=self.half,
+            )
+            drop = spot + approach * p.hold_depth
+            if turn != 0.0 and not all(
+                self.rig.arm.reachable(Pose((float(drop[0]), float(drop[1]), z), quat))
+                for z in (self.drop_z, place)
+            ):
+                continue
+            if best is None or g > best[0] + 1e-9:
+                best = (g, spot, approach, quat)
+            if g >= 0.01:
+                break
+        assert best is not None  # the grasp's own approach is always a candidate
+        gap, self.spot, self.approach_xy, self.quat = best
+        self.turned = float(self.approach_xy @ self.approach0) < 1.0 - 1e-6
+        if gap < 0.0:
+            self.emit("info", f"basket crowded: the drop spot overlaps by {-gap * 100:.1f} cm")
+        drop = self.spot + self.approach_xy * p.hold_depth
+        over = Pose((float(drop[0]), float(drop[1]), self.drop_z), self.quat)
+        here = self.rig.arm.tcp_pose()
+        legs = []
+        if float(here.xyz[2]) < self.drop_z - 1e-3:
+            legs.append(
+                Leg(
+                    here.with_position((here.xyz[0], here.xyz[1], self.drop_z)),
+                    p.speed,
+                    p.accel,
+                    guard=self.guard,
+                    label="rise",
+                )
+            )
+        speed = min(p.speed, p.turn_speed) if self.turned else p.speed
+        legs.append(
+            Leg(
+                over,
+                speed,
+                p.accel,
+                guard=self.guard,
+                label="over basket",
+                role=LegRole.OVER_BASKET,
+            )
+        )
+        self.place = place
+        ft = getattr(self.rig, "ft", None)
+        lower_guard = self.guard
+        if ft is not None:
+            legs += [action_leg(None, "settle", dwell=0.1), action_leg(ft.zero, "zero F/T")]
+
+            def lower_guard() -> bool:
+                return self.guard() or ft.wrench().force_magnitude > p.place_force
+
+        def over_spot() -> None:
+            self.over_basket = True
+
+        legs.append(action_leg(over_spot, "over the spot"))
+        legs.append(
+            Leg(
+                over.with_position((float(drop[0]), float(drop[1]), place)),
+                p.place_speed,
+                p.accel,
+                guard=lower_guard,
+                label="lower into basket",
+                role=LegRole.LOWER_INTO_BASKET,
+            )
+        )
+        return legs
+
+    def _here_placed(self) -> Placed:
+        """The held object as placed at the current drop spot (disc or rectangle)."""
+        axis = None
+        if self.half is not None:
+            axis = (float(self.approach_xy[0]), float(self.approach_xy[1]))
+        return Placed((float(self.spot[0]), float(self.spot[1])), self.radius, self.half, axis)
+
+    def _release_legs(self) -> list[Leg]:
+        """Open where the lowering ended, pull the fingers back along the approach, rise."""
+        p = self.params
+        here = self.rig.arm.tcp_pose()
+        back = here.xyz[:2] - self.approach_xy * p.backoff
+        z = float(here.xyz[2])
+        g = self.rig.gripper
+
+        def still_held() -> None:
+            # Partly opened jaws still touching the object (it leans on a finger): open
+            # fully before pulling back, or the finger drags it along.
+            if g.state().grasp_detected:
+                g.move(g.max_width, p.force)
+
+        legs = [self._release(self.open_width)]
+        if self.open_width < float(g.max_width):
+            legs.append(action_leg(still_held, "open fully if held", until=gripper_idle(g)))
+        return [
+            *legs,
+            Leg(
+                here.with_position((float(back[0]), float(back[1]), z)),
+                p.speed,
+                p.accel,
+                label="pull back",
+            ),
+            Leg(
+                here.with_position((float(back[0]), float(back[1]), max(z, self.drop_z))),
+                p.speed,
+                p.accel,
+                label="rise",
+            ),
+        ]
+
+    def update(self) -> Status:
+        """Run the carry; check the release."""
+        r = self.runner.poll()
+        if r is LegOutcome.RUNNING:
+            return Status.RUNNING
+        if (
+            self.stage is DropStage.UPRIGHT
+            and r in (LegOutcome.GUARDED, LegOutcome.ERROR)
+            and not self.lost
+            and self.runner.current is not None
+            and self.runner.current.role is LegRole.LOWER_INTO_BASKET
+            and float(self.rig.arm.tcp_pose().xyz[2]) > self.place + self.params.stack_tolerance
+            and self.spot_tries < 3
+        ):
+            # Resting on an object binned before: mark the place taken, try another spot.
+            self.spot_tries += 1
+            self.taken.append(self._here_placed())
+            self.runner = self.run_legs(self._spot_legs())
+            return Status.RUNNING
+        if self.stage is DropStage.UPRIGHT and (
+            r is LegOutcome.DONE
+            or (
+                r is LegOutcome.GUARDED
+                and not self.lost
+                and self.runner.guard_leg is not None
+                and self.runner.guard_leg.role is LegRole.LOWER_INTO_BASKET
+            )
+            or (
+                r is LegOutcome.ERROR
+                and self.runner.current is not None
+                and self.runner.current.role is LegRole.LOWER_INTO_BASKET
+            )
+        ):
+            # Over the basket, low (or resting on an object binned before): let go.
+            self.stage = DropStage.RELEASE
+            self.runner = self.run_legs(self._release_legs())
+            return Status.RUNNING
+        if r is LegOutcome.GUARDED and self.stage is DropStage.UPRIGHT and self.over_basket:
+            # Slipped out over the basket: it fell in. Open and check as after a drop.
+            self.stage = DropStage.RELEASE
+            self.runner = self.run_legs(self._release_legs())
+            return Status.RUNNING
+        if r is LegOutcome.GUARDED:
+            return self.fail("object lost in transit")
+        if r is LegOutcome.DONE and self.stage is DropStage.RISE:
+            self.stage = DropStage.UPRIGHT
+            self.runner = self.run_legs(self._upright_legs())
+            return Status.RUNNING
+        if (
+            r is LegOutcome.ERROR
+            and self.stage is DropStage.UPRIGHT
+            and self.turned
+            and self.runner.current is not None
+            and self.runner.current.role is LegRole.OVER_BASKET
+        ):
+            # The line that turns the tool was refused (a singularity on the way): the
+            # drop spot for the grasp's own approach instead.
+            self.emit("info", f"turn over the basket refused ({self.runner.error})")
+            self.no_turn = True
+            self.runner = self.run_legs(self._spot_legs())
+            return Status.RUNNING
+        if r is LegOutcome.ERROR and self.stage is DropStage.UPRIGHT:
+            # The swing or the line over the basket was refused: carry tool-down instead.
+            self.emit("info", f"upright carry refused ({self.runner.error}); carrying tool-down")
+            self.stage = DropStage.TOOL_DOWN
+            self.runner = self.run_legs(self._tool_down_legs())
+            return Status.RUNNING
+        released = self.stage is DropStage.RELEASE and not self.rig.gripper.state().grasp_detected
+        if r is LegOutcome.ERROR and not released:
+            return self.fail(f"carry to the basket: {self.runner.error}")
+        if self.rig.gripper.state().grasp_detected:
+            return self.fail("the object did not leave the gripper")
+        if self.stage is DropStage.RELEASE and hasattr(self, "spot"):
+            self._placed.append(self._here_placed())
+        self.emit("object_binned", "object released over the basket")
+        if r is LegOutcome.ERROR:
+            # The jaws opened over the basket and hold nothing: the object was let go
+            # there; what failed is the way out (a finger caught on a wall, say).
+            self.emit("info", f"after the release: {self.runner.error}")
+        self.feedback_message = "object in the basket"
+        return Status.SUCCESS
