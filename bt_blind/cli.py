@@ -141,6 +141,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
         scene = load_scene(args.scene) if args.scene else _sim().Scene.default()
         if args.object:
             scene = dataclasses.replace(scene, objects=[parse_object(o) for o in args.object])
+    if getattr(args, "breakpoints", None):
+        # A --break typo is a usage error before any rig starts.
+        from bt_blind.viz.base import resolve_breakpoints
+        from bt_blind.viz.model import TreeTracker
+
+        resolve_breakpoints(TreeTracker(tree.root, tree, tree.nodes).spec, args.breakpoints)
     observers = run_observers(args, out)
     rig = make_rig(
         args.rig,

@@ -266,3 +266,15 @@ def test_trees_lists_the_bundled_trees_and_their_interfaces(capsys):
     assert rc == 0 and out.startswith("localize.yaml - ") and "in     /footprint: Footprint" in out
     rc, _, err = run(capsys, "trees", "localise")
     assert rc == 2 and "did you mean 'localize'" in err and "Traceback" not in err
+
+
+def test_a_break_typo_is_refused_before_any_rig_starts(capsys) -> None:
+    """Checked against the tree before the rig is made: the real rig's robot is never dialled."""
+    config = Path(__file__).resolve().parents[1] / "configs" / "ur10e_airskin.yaml"
+    code = main(
+        ["run", "clear_table", "--rig", "real", "--config", str(config), "--break", "Locallize"]
+    )
+    err = capsys.readouterr().err
+    assert code == 2
+    assert "--break 'Locallize': no node of that name" in err and "did you mean 'Localize'" in err
+    assert "robot" not in err.lower()  # no connection was attempted
