@@ -157,7 +157,7 @@ class ProbeShapeFT(DrivesArm):
         "min_z": Port("float", "The pad's lowest point at contact (m)."),
     }
     OUTPUTS = {
-        "shape": Port("any", "The fitted outline: kind, center, yaw_deg, length, width, rms."),
+        "shape": Port("FittedOutline", "The fitted outline: shape, fit quality, rival shape."),
         "center": Port("Point2", "The fitted centre (x, y)."),
         "grasp_z": Port("float", "Grasp height (m)."),
         "approach": Port("Vector2", "Radial approach direction (for the paper's lattice)."),
@@ -565,9 +565,7 @@ class ProbeShapeFT(DrivesArm):
             hits = sum(1 for r in self.records if r.hit)
             return self.fail(f"only {hits} probe contacts: cannot fit the object's outline")
         shape = fit.shape
-        info = fit.to_json()
         doubtful = fit.rms > p.max_rms or not (0.02 <= shape.width <= 0.3)
-        info["doubtful"] = bool(doubtful)
         if not p.min_width <= shape.width <= p.max_length:
             # No object of the set is that thin (or that wide): the probes met something
             # the model cannot explain (an object pushed while probed). Grasping such an
@@ -576,11 +574,12 @@ class ProbeShapeFT(DrivesArm):
                 f"fitted outline {shape.length * 100:.1f} x {shape.width * 100:.1f} cm "
                 f"(rms {fit.rms * 1000:.1f} mm) is no object: localization refused"
             )
-        if fit.rival is not None:
-            info["alt"] = fit.rival.to_json()
+        outline = sf.FittedOutline(
+            shape, fit.rms, fit.hits, fit.misses, fit.rival_rms, bool(doubtful), fit.rival
+        )
         ws = self.rig.workspace
         radial = geo.unit(shape.c) if np.linalg.norm(shape.c) > 1e-6 else np.array([0.0, 1.0])
-        self.write("shape", info)
+        self.write("shape", outline)
         self.write("center", shape.c.copy())
         self.write("grasp_z", float(ws.table_z + p.grasp_height))
         self.write("approach", radial)
@@ -590,7 +589,7 @@ class ProbeShapeFT(DrivesArm):
             f"yaw {math.degrees(shape.yaw):.0f} deg, {shape.length * 100:.1f} x "
             f"{shape.width * 100:.1f} cm, rms {fit.rms * 1000:.1f} mm"
             + (" (doubtful)" if doubtful else ""),
-            shape=info,
+            shape=outline.to_json(),
             probes=len(self.records),
             notes=list(self.notes),
             records=[

@@ -27,7 +27,7 @@ from behaviours.motion import (
     _doc,
     action_leg,
 )
-from behaviours.run_memory import MEMORY_PORT, memory_of, shape_from_json, wrist_up
+from behaviours.run_memory import MEMORY_PORT, memory_of, wrist_up
 from bt_blind.behaviour import Port, Status
 from hardware.interfaces import Pose, rotation_matrix
 
@@ -115,7 +115,7 @@ class RankedGrasp(DrivesArm):
     Params = RankedGraspParams
     NEEDS = ("arm", "gripper")
     INPUTS = {
-        "shape": Port("any", "The fitted outline (ProbeShapeFT's shape)."),
+        "shape": Port("FittedOutline", "The fitted outline (ProbeShapeFT's shape)."),
         "grasp_z": Port("float", "Grasp height (m)."),
     }
     OUTPUTS = {
@@ -135,10 +135,9 @@ class RankedGrasp(DrivesArm):
         self.attempts = 0
         self.skipped = 0
         try:
-            info = self.read("shape")
+            outline = sf.as_outline(self.read("shape"))
             self.z = float(self.read("grasp_z"))
-            shape = shape_from_json(info)
-            alt = shape_from_json(info["alt"]) if isinstance(info.get("alt"), dict) else None
+            shape, alt = outline.shape, outline.alt
         except (KeyError, TypeError, ValueError, AttributeError) as e:
             self.error = f"grasp needs a fitted shape and a height ({e})"
             return

@@ -68,15 +68,8 @@ class PlusMemory:
         return None
 
 
-def shape_from_json(info: dict[str, Any]) -> sf.Shape:
-    """A :class:`~behaviours.shape_fit.Shape` from its JSON form (``Shape.to_json``)."""
-    return sf.Shape(
-        str(info["kind"]),
-        (float(info["center"][0]), float(info["center"][1])),
-        math.radians(float(info["yaw_deg"])),
-        float(info["length"]),
-        float(info["width"]),
-    )
+#: The JSON form of a fitted shape, read back (kept here for the trees and tests that use it).
+shape_from_json = sf.shape_from_json
 
 
 def wrist_up(q: Any, min_cos: float = 0.3) -> bool:
@@ -199,7 +192,7 @@ class RecordOutcome(BlindBehaviour):
     NAME = "RecordOutcome"
     Params = RecordOutcomeParams
     INPUTS = {
-        "shape": Port("any", "The fitted outline, if the localization got one."),
+        "shape": Port("FittedOutline", "The fitted outline, if the localization got one."),
         "footprint": Port("Footprint", "The skin contact's footprint."),
     }
     OUTPUTS = {"plus_memory": MEMORY_PORT}
@@ -208,21 +201,20 @@ class RecordOutcome(BlindBehaviour):
         """Update the memory (one tick)."""
         mem = memory_of(self)
         fp = self.read("footprint", None)
-        shape = self.read("shape", None)
+        value = self.read("shape", None)
+        outline = sf.as_outline(value) if value is not None else None
         rect = geo.Rect.from_corners(fp.corners) if isinstance(fp, Footprint) else None
         xy = None
-        if isinstance(shape, dict) and rect is not None and rect.contains(shape["center"]):
-            xy = tuple(float(v) for v in shape["center"])
-        elif isinstance(shape, dict) and rect is None:
-            xy = tuple(float(v) for v in shape["center"])
+        if outline is not None and (rect is None or rect.contains(outline.shape.center)):
+            xy = tuple(float(v) for v in outline.shape.center)
         elif rect is not None:
             xy = tuple(float(v) for v in rect.center)
         if xy is None:
             return Status.SUCCESS
         if self.params.outcome == "binned":
-            mem.binned.append({"xy": xy, "shape": shape, "t": self.now()})
-            if isinstance(shape, dict):
-                mem.free.carve(shape_from_json(shape).polygon())
+            mem.binned.append({"xy": xy, "shape": outline, "t": self.now()})
+            if outline is not None:
+                mem.free.carve(outline.shape.polygon())
             self.feedback_message = "booked as binned"
             return Status.SUCCESS
         rec = None

@@ -43,6 +43,9 @@ __all__ = [
     "ProbeRecord",
     "Shape",
     "FitResult",
+    "FittedOutline",
+    "as_outline",
+    "shape_from_json",
     "FreeSpace",
     "GraspCandidate",
     "GraspKind",
@@ -267,6 +270,68 @@ class FitResult:
             "misses": self.misses,
             "rival_rms": self.rival_rms,
         }
+
+
+@dataclass(frozen=True)
+class FittedOutline:
+    """What the F/T probes made of an object: the fitted shape, how well it fits, its rival.
+
+    The blackboard value that a localization hands to the grasp and the run's
+    memory (``shape`` ports); ``to_json`` is its form in events and logs.
+    """
+
+    shape: Shape
+    rms: float
+    hits: int
+    misses: int
+    rival_rms: float | None = None
+    doubtful: bool = False
+    alt: Shape | None = None
+
+    def to_json(self) -> dict:
+        """A JSON-ready dict: the shape's fields, the fit's, ``doubtful`` and the ``alt`` shape."""
+        out = {
+            **self.shape.to_json(),
+            "rms": self.rms,
+            "hits": self.hits,
+            "misses": self.misses,
+            "rival_rms": self.rival_rms,
+            "doubtful": self.doubtful,
+        }
+        if self.alt is not None:
+            out["alt"] = self.alt.to_json()
+        return out
+
+
+def shape_from_json(info: dict) -> Shape:
+    """A :class:`Shape` from its JSON form (:meth:`Shape.to_json`)."""
+    return Shape(
+        str(info["kind"]),
+        (float(info["center"][0]), float(info["center"][1])),
+        math.radians(float(info["yaw_deg"])),
+        float(info["length"]),
+        float(info["width"]),
+    )
+
+
+def as_outline(value: object) -> FittedOutline:
+    """A :class:`FittedOutline`, or one read from its JSON form (a tree may set a dict)."""
+    if isinstance(value, FittedOutline):
+        return value
+    if isinstance(value, Shape):
+        return FittedOutline(value, 0.0, 0, 0)
+    if isinstance(value, dict):
+        alt = value.get("alt")
+        return FittedOutline(
+            shape_from_json(value),
+            float(value.get("rms", 0.0)),
+            int(value.get("hits", 0)),
+            int(value.get("misses", 0)),
+            value.get("rival_rms"),
+            bool(value.get("doubtful", False)),
+            shape_from_json(alt) if isinstance(alt, dict) else None,
+        )
+    raise TypeError(f"not a fitted outline: {type(value).__name__}")
 
 
 def _residuals(
