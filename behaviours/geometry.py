@@ -455,7 +455,13 @@ def no_gap_step(strip_width: float, object_size: float, *, safety: float = 0.9) 
 
 
 def quat_from_matrix(R: np.ndarray) -> np.ndarray:
-    """Unit quaternion (x, y, z, w) of a 3x3 rotation matrix (Shepperd's method)."""
+    """Unit quaternion (x, y, z, w) of a 3x3 rotation matrix (Shepperd's method).
+
+    Not :func:`hardware.transforms.matrix_to_quat`: on a tie between diagonal terms this
+    one takes the later axis, which gives the same rotation with other last bits, and
+    the simulated runs (chaotic, as contact physics is) follow those bits. Moving the tool
+    planning over to the shared function is a change of results to measure on campaigns.
+    """
     m = np.asarray(R, dtype=float)
     tr = float(m[0, 0] + m[1, 1] + m[2, 2])
     if tr > 0:

@@ -119,15 +119,10 @@ def quat_slerp(a: np.ndarray, b: np.ndarray, t: float) -> np.ndarray:
 
 
 def rotation_matrix(quat: np.ndarray) -> np.ndarray:
-    """3x3 rotation matrix of a unit quaternion (x, y, z, w)."""
-    x, y, z, w = np.asarray(quat, dtype=float)
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )
+    """3x3 rotation matrix of a unit quaternion (x, y, z, w) (:func:`hardware.transforms.quat_to_matrix`)."""
+    from hardware.transforms import quat_to_matrix
+
+    return quat_to_matrix(quat)
 
 
 # --------------------------------------------------------------------------- value types

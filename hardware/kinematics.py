@@ -29,6 +29,8 @@ import math
 
 import numpy as np
 
+from hardware.transforms import matrix_to_quat, pose_matrix
+
 __all__ = [
     "D1",
     "A2",
@@ -409,15 +411,7 @@ def pose_to_matrix(position: np.ndarray, quat_xyzw: np.ndarray) -> np.ndarray:
     n = float(np.linalg.norm(qv))
     if n < 1e-12:
         raise ValueError("quat_xyzw must not be zero")
-    x, y, z, w = qv / n
-    T = np.eye(4)
-    T[:3, :3] = [
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ]
-    T[:3, 3] = p
-    return T
+    return pose_matrix(p, qv / n)
 
 
 def matrix_to_pose(T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -426,22 +420,5 @@ def matrix_to_pose(T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     Uses Shepperd's method (the largest diagonal term), stable for every rotation.
     """
     M = _check_h(T, "T")
-    R = M[:3, :3]
-    tr = R[0, 0] + R[1, 1] + R[2, 2]
-    if tr > 0.0:
-        s = 2.0 * math.sqrt(tr + 1.0)
-        q = [(R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s, s / 4]
-    elif R[0, 0] >= R[1, 1] and R[0, 0] >= R[2, 2]:
-        s = 2.0 * math.sqrt(max(1.0 + R[0, 0] - R[1, 1] - R[2, 2], 0.0))
-        q = [s / 4, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s, (R[2, 1] - R[1, 2]) / s]
-    elif R[1, 1] >= R[2, 2]:
-        s = 2.0 * math.sqrt(max(1.0 + R[1, 1] - R[0, 0] - R[2, 2], 0.0))
-        q = [(R[0, 1] + R[1, 0]) / s, s / 4, (R[1, 2] + R[2, 1]) / s, (R[0, 2] - R[2, 0]) / s]
-    else:
-        s = 2.0 * math.sqrt(max(1.0 + R[2, 2] - R[0, 0] - R[1, 1], 0.0))
-        q = [(R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, s / 4, (R[1, 0] - R[0, 1]) / s]
-    qa = np.array(q)
-    qa /= np.linalg.norm(qa)
-    if qa[3] < 0:
-        qa = -qa
+    qa = matrix_to_quat(M[:3, :3])
     return M[:3, 3].copy(), qa

@@ -405,3 +405,24 @@ def test_pose_errors() -> None:
         kin.pose_to_matrix([0, 0], [0, 0, 0, 1])
     with pytest.raises(ValueError, match="zero"):
         kin.pose_to_matrix([0, 0, 0], [0, 0, 0, 0])
+
+
+def test_one_transforms_module_round_trips_rotations():
+    """hardware.transforms: quaternion <-> matrix, one rotation or a batch, w >= 0."""
+    from hardware.transforms import matrix_to_quat, pose_matrix, quat_to_matrix
+
+    rng = np.random.default_rng(3)
+    qs = rng.normal(size=(50, 4))
+    qs /= np.linalg.norm(qs, axis=1, keepdims=True)
+    batch = quat_to_matrix(qs)
+    assert batch.shape == (50, 3, 3)
+    for q, R in zip(qs, batch, strict=True):
+        assert np.array_equal(quat_to_matrix(q), R)  # the batch is the single path, to the bit
+        assert np.allclose(R @ R.T, np.eye(3)) and np.isclose(np.linalg.det(R), 1.0)
+        back = matrix_to_quat(R)
+        assert back[3] >= 0 and np.allclose(back, q if q[3] >= 0 else -q)
+    T = pose_matrix((0.1, 0.2, 0.3), qs[0])
+    assert np.array_equal(T[:3, :3], batch[0]) and np.array_equal(T[:3, 3], [0.1, 0.2, 0.3])
+    # A half turn about (1, 1, 0)/sqrt(2): two diagonal terms tie, one rotation either way.
+    R = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+    assert np.allclose(quat_to_matrix(matrix_to_quat(R)), R)

@@ -39,6 +39,7 @@ from hardware.sim.objects import OBJECT_TYPES, object_outline, spawn_object
 from hardware.sim.robot import FINGER_JOINTS, TOOL_LINK, SimArm, build_robot
 from hardware.sim.scene import Scene
 from hardware.sim.skin import PAD_LINKS, PADS, SimSkin
+from hardware.transforms import pose_matrix
 
 __all__ = [
     "SimRig",
@@ -313,16 +314,7 @@ class SimRig:
 
     def _read_link(self, link: int) -> np.ndarray:
         s = self._p.getLinkState(self.robot.body, link, physicsClientId=self._client)
-        pos, quat = s[4], s[5]
-        x, y, z, w = quat
-        return np.array(
-            [
-                [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w), pos[0]],
-                [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w), pos[1]],
-                [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y), pos[2]],
-                [0.0, 0.0, 0.0, 1.0],
-            ]
-        )
+        return pose_matrix(s[4], s[5])
 
     # ------------------------------------------------------------------ time
 

@@ -43,6 +43,7 @@ from hardware.body import LINK_SHAPES, LINKS, Shape, ShapeKind
 from hardware.interfaces import MotionState, Pose
 from hardware.sim import gripper as G
 from hardware.sim.skin import PADS, pad_matrix
+from hardware.transforms import quat_to_matrix
 
 __all__ = [
     "ARM_LINKS",
@@ -349,18 +350,7 @@ def _slerp_matrices(q0: np.ndarray, q1: np.ndarray, f: np.ndarray) -> np.ndarray
         s = math.sin(theta)
         q = (np.sin((1 - f) * theta) / s)[:, None] * q0 + (np.sin(f * theta) / s)[:, None] * q1
     q = q / np.linalg.norm(q, axis=1, keepdims=True)
-    x, y, z, w = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    R = np.empty((len(f), 3, 3))
-    R[:, 0, 0] = 1 - 2 * (y * y + z * z)
-    R[:, 0, 1] = 2 * (x * y - z * w)
-    R[:, 0, 2] = 2 * (x * z + y * w)
-    R[:, 1, 0] = 2 * (x * y + z * w)
-    R[:, 1, 1] = 1 - 2 * (x * x + z * z)
-    R[:, 1, 2] = 2 * (y * z - x * w)
-    R[:, 2, 0] = 2 * (x * z - y * w)
-    R[:, 2, 1] = 2 * (y * z + x * w)
-    R[:, 2, 2] = 1 - 2 * (x * x + y * y)
-    return R
+    return quat_to_matrix(q)
 
 
 # --------------------------------------------------------------------------- profiles

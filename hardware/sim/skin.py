@@ -33,6 +33,7 @@ import numpy as np
 from hardware.footprint import project_boxes
 from hardware.interfaces import Footprint, PadGeometry, PadReading
 from hardware.touch import TouchArray, TouchParams
+from hardware.transforms import matrix_to_quat, pose_matrix
 
 __all__ = ["PADS", "PAD_NAMES", "PAD_LINKS", "SimSkin", "pad_matrix"]
 
@@ -57,22 +58,7 @@ def _quat_from_axes(
     """Quaternion (x, y, z, w) of the frame with axes x, y = z cross x, z (link frame)."""
     xa, za = np.asarray(x, float), np.asarray(z, float)
     ya = np.cross(za, xa)
-    R = np.column_stack([xa, ya, za])
-    tr = R[0, 0] + R[1, 1] + R[2, 2]
-    if tr > 0:
-        s = 2.0 * math.sqrt(tr + 1.0)
-        q = ((R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s, s / 4)
-    elif R[0, 0] >= R[1, 1] and R[0, 0] >= R[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])
-        q = (s / 4, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s, (R[2, 1] - R[1, 2]) / s)
-    elif R[1, 1] >= R[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2])
-        q = ((R[0, 1] + R[1, 0]) / s, s / 4, (R[1, 2] + R[2, 1]) / s, (R[0, 2] - R[2, 0]) / s)
-    else:
-        s = 2.0 * math.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1])
-        q = ((R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, s / 4, (R[1, 0] - R[0, 1]) / s)
-    n = math.sqrt(sum(v * v for v in q))
-    return tuple(float(v / n) for v in q)
+    return tuple(float(v) for v in matrix_to_quat(np.column_stack([xa, ya, za])))
 
 
 def _tube_pad(
@@ -126,15 +112,7 @@ PAD_NAMES: tuple[str, ...] = tuple(p.name for p in PADS)
 
 def pad_matrix(pad: PadGeometry) -> np.ndarray:
     """The pad centre frame in its link frame, as a 4x4 matrix."""
-    x, y, z, w = pad.quat
-    T = np.eye(4)
-    T[:3, :3] = [
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ]
-    T[:3, 3] = pad.offset
-    return T
+    return pose_matrix(pad.offset, pad.quat)
 
 
 class SimSkin:
