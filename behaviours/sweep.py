@@ -7,7 +7,6 @@ until a skin pad reports contact or the safety height is reached; it then
 returns up and continues. Execution stops at the leftmost position.
 """
 
-import itertools
 import math
 from dataclasses import dataclass
 from typing import Any, Literal
@@ -33,8 +32,6 @@ __all__ = [
     "derive_pan_step",
     "stretched_posture",
 ]
-
-_RUN_TOKENS = itertools.count(1)
 
 
 def _rects(footprints: list[Footprint]) -> list[geo.Rect]:
@@ -171,12 +168,15 @@ class SweepStep(MovingBehaviour):
     def setup(self, **kwargs: Any) -> None:
         """A fresh sweep for every run (the blackboard outlives runs in one process)."""
         super().setup(**kwargs)
-        self.token = next(_RUN_TOKENS)
+        self._own_state: dict[str, Any] | None = None
 
     def _state(self) -> dict[str, Any]:
+        # The sweep's progress is the state object this behaviour made in this run; any
+        # other value on the key (a previous run's) starts the sweep afresh.
         st = self.read("sweep_state", None)
-        if not isinstance(st, dict) or st.get("token") != getattr(self, "token", None):
-            st = {"token": getattr(self, "token", None), "index": -1, "pans": None, "step": None}
+        if st is None or st is not getattr(self, "_own_state", None):
+            st = {"index": -1, "pans": None, "step": None}
+            self._own_state = st
             self.write("sweep_state", st)
             self.write("sweep_done", False)
         return st
