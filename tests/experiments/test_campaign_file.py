@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
 import textwrap
 from pathlib import Path
 
 import pytest
+from cli_run import run_cli as _cli
 
 from bt_blind.errors import UsageError
 from bt_blind.experiments import CAMPAIGNS, read_results
@@ -25,17 +23,6 @@ from bt_blind.experiments.runone import scene_for
 from bt_blind.ticklog import read_log
 
 REPO = Path(__file__).resolve().parents[2]
-
-
-def _cli(*args: str, cwd: Path = REPO) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "bt_blind", *args],
-        cwd=cwd,
-        capture_output=True,
-        text=True,
-        timeout=280,
-        env={**os.environ, "COLUMNS": "120"},
-    )
 
 
 def test_grid_values_include_both_ends_without_drift():

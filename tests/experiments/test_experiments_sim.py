@@ -7,30 +7,16 @@ well under a minute on a 2-core machine.
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from cli_run import run_cli as _cli
 
 from bt_blind.experiments import get_campaign, read_results, run_campaign
 from bt_blind.experiments.executors import DaskExecutor, InlineExecutor, LocalExecutor
 
 REPO = Path(__file__).resolve().parents[2]
 MANIFEST = {"campaign": "shapes", "seed": 0, "tree": "clear_table"}
-
-
-def _cli(*args: str, timeout: float = 240) -> subprocess.CompletedProcess:
-    env = {**os.environ, "COLUMNS": "120"}
-    return subprocess.run(
-        [sys.executable, "-m", "bt_blind", *args],
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-        env=env,
-    )
 
 
 def _comparable(rows: list[dict]) -> list[dict]:

@@ -3,13 +3,11 @@
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_run import run_cli as _cli
 from PIL import Image
 
 from bt_blind.loader import load_tree
@@ -18,17 +16,6 @@ from bt_blind.runner import Runner
 from bt_blind.ticklog import TickLogger, read_log
 
 REPO = Path(__file__).resolve().parents[2]
-
-
-def _cli(*args: str, cwd: Path = REPO) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "bt_blind", *args],
-        cwd=cwd,
-        capture_output=True,
-        text=True,
-        timeout=280,
-        env={**os.environ, "COLUMNS": "120"},
-    )
 
 
 @pytest.fixture(scope="module")
