@@ -46,6 +46,7 @@ from bt_blind.experiments.campaigns import (
     Config,
     Placement,
 )
+from bt_blind.rigs import located
 
 __all__ = ["load_campaign_file", "parse_campaign", "grid_values"]
 
@@ -103,7 +104,7 @@ class _Parser:
 
     def fail(self, node: yaml.Node | None, message: str) -> UsageError:
         """A UsageError reading ``file:line:col: message``."""
-        return UsageError(str(self.doc.error(node, message)))
+        return located(self.doc.error(node, message), UsageError)
 
     def _located(self, fn: Any, *args: Any) -> Any:
         """Run a scene-module reader, turning its HardwareInputError into a UsageError."""
@@ -112,7 +113,7 @@ class _Parser:
         try:
             return fn(*args)
         except HardwareInputError as e:
-            raise UsageError(str(e)) from None
+            raise located(e, UsageError) from None
 
     def mapping(self, node: yaml.Node, what: str, keys: tuple[str, ...]) -> dict[str, Any]:
         """Key -> (key node, value node), unknown and repeated keys refused."""
@@ -452,5 +453,5 @@ def load_campaign_file(path: str | Path) -> Campaign:
     try:
         text = read_text(path, "campaign")
     except HardwareInputError as e:
-        raise UsageError(str(e)) from None
+        raise located(e, UsageError) from None
     return parse_campaign(text, str(path))
