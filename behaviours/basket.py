@@ -15,14 +15,15 @@ so it is unit-tested on its own.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from behaviours.geometry import as_xy, unit
 
-__all__ = ["Placed", "GripperFootprint", "drop_spot"]
+__all__ = ["Placed", "GripperFootprint", "drop_spot", "drop_turns", "DropChoice", "choose_drop"]
 
 
 @dataclass(frozen=True)
@@ -249,3 +250,75 @@ def drop_spot(
         return best_ok[2], best_ok[3]
     assert best_any is not None
     return best_any[1], best_any[0]
+
+
+def drop_turns(
+    approach: Sequence[float] | np.ndarray,
+    basket_xy: Sequence[float],
+    max_turn_deg: float,
+    turn_step_deg: float,
+) -> list[float]:
+    """The turns (deg) about the vertical a drop may try, in order; ``[0.0]`` when it may not turn.
+
+    First the turns that point the approach along the basket's x or y axis, the
+    one further from the robot (at the origin) first: objects and fingers in
+    line with the walls pack tighter than turned ones, and the gripper body
+    stays on the robot's side. Then no turn, then ``turn_step_deg`` steps both
+    ways up to ``max_turn_deg``.
+    """
+    turns = [0.0]
+    if max_turn_deg <= 0.0 or turn_step_deg <= 0.0:
+        return turns
+    a0 = np.asarray(approach, dtype=float)
+    ang = math.degrees(math.atan2(a0[1], a0[0]))
+    r = unit(basket_xy)
+    axes = sorted(
+        (0.0, 90.0, 180.0, -90.0),
+        key=lambda a: -(math.cos(math.radians(a)) * r[0] + math.sin(math.radians(a)) * r[1]),
+    )[:2]
+    aligned = [((a - ang + 180.0) % 360.0) - 180.0 for a in axes]
+    turns = [t for t in aligned if abs(t) <= max_turn_deg] + turns
+    for k in range(1, int(max_turn_deg / turn_step_deg + 1e-9) + 1):
+        turns += [k * turn_step_deg, -k * turn_step_deg]
+    return turns
+
+
+@dataclass(frozen=True)
+class DropChoice:
+    """The chosen drop: the object's centre, the approach there, the turn (deg) and the gap (m)."""
+
+    spot: np.ndarray
+    approach: np.ndarray
+    turn: float
+    gap: float
+
+
+def choose_drop(
+    turns: Sequence[float],
+    approach: Sequence[float] | np.ndarray,
+    reachable: Callable[[float, np.ndarray, np.ndarray], bool],
+    spot_for: Callable[[np.ndarray], tuple[np.ndarray, float]],
+) -> DropChoice:
+    """The first turn whose drop spot keeps 1 cm clear of everything, else the widest gap.
+
+    ``spot_for(approach)`` is :func:`drop_spot` for that approach (spot, gap);
+    ``reachable(turn, spot, approach)`` says whether the arm reaches the drop there
+    (consulted for turned approaches only: the grasp's own is where the arm
+    already goes). ``turns`` must hold 0.0, the grasp's own approach.
+    """
+    a0 = np.asarray(approach, dtype=float)
+    best: DropChoice | None = None
+    for turn in turns:
+        a = math.radians(turn)
+        c, s = math.cos(a), math.sin(a)
+        d = np.array([[c, -s], [s, c]]) @ a0
+        spot, gap = spot_for(d)
+        if turn != 0.0 and not reachable(turn, spot, d):
+            continue
+        if best is None or gap > best.gap + 1e-9:
+            best = DropChoice(spot, d, turn, gap)
+        if gap >= 0.01:
+            break
+    if best is None:
+        raise ValueError("choose_drop needs the turn 0.0 among the turns")
+    return best

@@ -14,7 +14,7 @@ from typing import Any, Literal
 import numpy as np
 
 from behaviours import geometry as geo
-from behaviours.basket import GripperFootprint, Placed, drop_spot
+from behaviours.basket import GripperFootprint, Placed, choose_drop, drop_spot, drop_turns
 from behaviours.motion import (
     TRANSIT_ACCEL,
     TRANSIT_SPEED,
@@ -29,7 +29,7 @@ from behaviours.motion import (
 from bt_blind.behaviour import Port, Status
 from hardware.interfaces import Pose, rotation_matrix
 
-__all__ = ["DropInBin", "DropInBinParams", "DropStage"]
+__all__ = ["DropInBin", "DropInBinParams", "DropStage", "LostGrip"]
 
 
 class DropStage(Enum):
@@ -46,6 +46,181 @@ def _turned_about_z(q: Any, angle: float) -> tuple[tuple[float, ...], np.ndarray
     c, s_ = math.cos(angle), math.sin(angle)
     R = np.array([[c, -s_, 0.0], [s_, c, 0.0], [0.0, 0.0, 1.0]]) @ rotation_matrix(q)
     return tuple(float(v) for v in geo.tool_quat(R[:, 2], R[:, 1])), R
+
+
+def release_leg(gripper: Any, width: float, force: float, settle: float) -> Leg:
+    """Open the jaws to ``width`` (m) and wait ``settle`` rig seconds once they stop."""
+    return action_leg(
+        lambda: gripper.move(width, force), "release", until=gripper_idle(gripper), dwell=settle
+    )
+
+
+def open_if_held(gripper: Any, force: float) -> Leg:
+    """Open fully when partly opened jaws still touch the object (it leans on a finger),
+    so that pulling back does not drag it along."""
+
+    def still_held() -> None:
+        if gripper.state().grasp_detected:
+            gripper.move(gripper.max_width, force)
+
+    return action_leg(still_held, "open fully if held", until=gripper_idle(gripper))
+
+
+def pull_back(
+    here: Pose, approach: np.ndarray, backoff: float, drop_z: float, speed: float, accel: float
+) -> list[Leg]:
+    """Back along the approach by ``backoff`` (m) at the release height, then up to ``drop_z``."""
+    back = here.xyz[:2] - approach * backoff
+    z = float(here.xyz[2])
+    x, y = float(back[0]), float(back[1])
+    return [
+        Leg(here.with_position((x, y, z)), speed, accel, label="pull back"),
+        Leg(here.with_position((x, y, max(z, drop_z))), speed, accel, label="rise"),
+    ]
+
+
+def carry_tool_down(
+    here: Pose,
+    basket_xy: tuple[float, float],
+    high: float,
+    drop_z: float,
+    speed: float,
+    accel: float,
+    guard: Any,
+) -> list[Leg]:
+    """Pitch the tool down where it is, carry at ``high`` to the basket, lower to ``drop_z``.
+
+    Pitching down in place about the jaw axis never meets the UR wrist
+    singularity (tool axis parallel to the shoulder axes), whatever the
+    lateral grasp's direction; the object then hangs from the fingers.
+    """
+    bx, by = basket_xy
+    jaw = rotation_matrix(here.q)[:, 1]
+    down = Pose(
+        (float(here.xyz[0]), float(here.xyz[1]), max(high, float(here.xyz[2]))),
+        tuple(float(v) for v in geo.tool_quat((0.0, 0.0, -1.0), jaw)),
+    )
+    top = float(down.xyz[2])
+    return [
+        Leg(down, speed, accel, guard=guard, label="tool down"),
+        Leg(down.with_position((bx, by, top)), speed, accel, guard=guard, label="carry"),
+        Leg(
+            down.with_position((bx, by, drop_z)),
+            speed,
+            accel,
+            guard=guard,
+            label="over basket",
+            role=LegRole.OVER_BASKET,
+        ),
+    ]
+
+
+def base_swing(
+    q: Any, here: Pose, basket_xy: tuple[float, float]
+) -> tuple[np.ndarray, tuple[float, ...], np.ndarray]:
+    """The joints after turning the base towards the basket, the tool's orientation and its
+    approach (x, y) there."""
+    q1 = np.asarray(q, dtype=float).copy()
+    bx, by = basket_xy
+    turn = math.atan2(by, bx) - math.atan2(float(here.xyz[1]), float(here.xyz[0]))
+    turn = (turn + math.pi) % (2.0 * math.pi) - math.pi
+    q1[0] += turn
+    quat, R = _turned_about_z(here.q, turn)
+    return q1, quat, geo.unit(R[:2, 2])
+
+
+def lower_into_basket(
+    here: Pose,
+    over: Pose,
+    place_z: float,
+    speeds: tuple[float, float, float, float],
+    guard: Any,
+    ft: Any,
+    place_force: float,
+    over_spot: Any,
+) -> list[Leg]:
+    """Up to ``over``'s height, over the spot, zero the F/T, lower to ``place_z`` until placed.
+
+    ``speeds``: the move over the spot, the rise, the lowering (m/s) and the
+    acceleration (m/s^2). The lowering also stops where the held object meets
+    something (``place_force`` on the wrist F/T, zeroed over the spot: an
+    object binned before). ``over_spot`` is called when the arm is there.
+    """
+    over_speed, speed, place_speed, accel = speeds
+    drop_z = float(over.xyz[2])
+    legs = []
+    if float(here.xyz[2]) < drop_z - 1e-3:
+        up = here.with_position((here.xyz[0], here.xyz[1], drop_z))
+        legs.append(Leg(up, speed, accel, guard=guard, label="rise"))
+    legs.append(
+        Leg(over, over_speed, accel, guard=guard, label="over basket", role=LegRole.OVER_BASKET)
+    )
+    lower_guard = guard
+    if ft is not None:
+        legs += [action_leg(None, "settle", dwell=0.1), action_leg(ft.zero, "zero F/T")]
+
+        def lower_guard() -> bool:
+            return guard() or ft.wrench().force_magnitude > place_force
+
+    legs.append(action_leg(over_spot, "over the spot"))
+    low = over.with_position((float(over.xyz[0]), float(over.xyz[1]), place_z))
+    legs.append(
+        Leg(
+            low,
+            place_speed,
+            accel,
+            guard=lower_guard,
+            label="lower into basket",
+            role=LegRole.LOWER_INTO_BASKET,
+        )
+    )
+    return legs
+
+
+class LostGrip:
+    """The carry's guard: True once the held object is lost (a callable for a :class:`Leg`).
+
+    Jaws closing past ``min_width`` three ticks in a row: the object slipped
+    out. The contact-based detection alone flickers in motion, so it must fail
+    ``lost_ticks`` ticks in a row (and, with ``lost_closing``, the jaws must
+    also have closed that much past ``width``, their width at the start).
+    Once :attr:`over_basket` it is not consulted: a held object pressed onto
+    one binned before loses finger contact for a while, and one that slips
+    there is binned.
+    """
+
+    def __init__(
+        self,
+        gripper: Any,
+        width: float,
+        min_width: float,
+        lost_ticks: int,
+        lost_closing: float | None,
+    ) -> None:
+        """Watch ``gripper``, which holds the object at ``width`` (m)."""
+        self.gripper = gripper
+        self.width = width
+        self.min_width = min_width
+        self.lost_ticks = lost_ticks
+        self.lost_closing = lost_closing
+        self.misses = 0
+        self.empty = 0
+        self.over_basket = False
+        self.lost = False
+
+    def __call__(self) -> bool:
+        """Whether the object is lost, from this tick's gripper state."""
+        st = self.gripper.state()
+        self.empty = self.empty + 1 if st.width <= self.min_width else 0
+        if self.over_basket:
+            self.misses = 0
+        else:
+            self.misses = 0 if st.grasp_detected else self.misses + 1
+        missed = self.misses >= self.lost_ticks
+        if missed and self.lost_closing is not None:
+            missed = st.width < self.width - self.lost_closing
+        self.lost = self.empty >= 3 or missed
+        return self.lost
 
 
 @dataclass(frozen=True)
@@ -153,7 +328,7 @@ class DropInBin(DrivesArm):
     INPUTS = {
         "grasp_depth": Port(
             "float",
-            "Optional: the held object's size along the grasp's approach (m; RankedGrasp's). "
+            "Optional: the held object's size along the grasp's approach (m; GraspResult's, from the fitted outline). "
             "With it the object's footprint in the basket is a rectangle (this by the jaw "
             "width), not a disc.",
         ),
@@ -174,12 +349,8 @@ class DropInBin(DrivesArm):
         here = self.rig.arm.tcp_pose()
         self.drop_z = p.drop_z if p.drop_z is not None else ws.basket_drop_z
         self.high = max(float(here.xyz[2]) + p.lift, self.drop_z, p.carry_z)
-        self.lost = False
-
-        self.misses = 0
-        self.empty = 0
-        self.over_basket = False
         width = float(g.state().width)
+        self.guard = LostGrip(g, width, p.min_width, p.lost_ticks, p.lost_closing)
         self.radius = max(p.object_radius, width / 2.0 + 0.005)
         depth = self.read("grasp_depth", None)
         self.half: tuple[float, float] | None = None
@@ -192,31 +363,11 @@ class DropInBin(DrivesArm):
             self.open_width = min(self.open_width, width + p.release_gap)
             finger = full.finger_half - float(g.max_width) / 2.0  # a finger's thickness
             self.footprint = replace(full, finger_half=self.open_width / 2.0 + finger)
-
-        def lost() -> bool:
-            # Jaws closing past min_width: the object slipped out (3 ticks in a
-            # row); the contact-based detection alone flickers in motion, so it
-            # must fail lost_ticks ticks in a row. Over the basket it is not
-            # consulted: a held object pressed onto one binned before loses
-            # finger contact for a while, and one that slips there is binned.
-            st = g.state()
-            self.empty = self.empty + 1 if st.width <= p.min_width else 0
-            if self.over_basket:
-                self.misses = 0
-            else:
-                self.misses = 0 if st.grasp_detected else self.misses + 1
-            missed = self.misses >= p.lost_ticks
-            if missed and p.lost_closing is not None:
-                missed = st.width < width - p.lost_closing
-            self.lost = self.empty >= 3 or missed
-            return self.lost
-
-        self.guard = lost
         rise = Leg(
             here.with_position((here.xyz[0], here.xyz[1], self.high)),
             p.speed,
             p.accel,
-            guard=lost,
+            guard=self.guard,
             label="rise",
         )
         # A grasp from above (the tool already points down) has nothing to keep upright.
@@ -230,49 +381,17 @@ class DropInBin(DrivesArm):
 
     def _release(self, width: float | None = None) -> Leg:
         g = self.rig.gripper
-        w = g.max_width if width is None else width
-        return action_leg(
-            lambda: g.move(w, self.params.force),
-            "release",
-            until=gripper_idle(g),
-            dwell=self.params.settle,
-        )
+        w = float(g.max_width) if width is None else width
+        return release_leg(g, w, self.params.force, self.params.settle)
 
     def _tool_down_legs(self) -> list[Leg]:
-        """Pitch the tool down where it is, carry high to the basket, lower, release.
-
-        Pitching down in place about the jaw axis never meets the UR wrist
-        singularity (tool axis parallel to the shoulder axes), whatever the
-        lateral grasp's direction; the object then hangs from the fingers.
-        """
+        """Pitch the tool down where it is, carry high to the basket, lower, release."""
         p = self.params
         here = self.rig.arm.tcp_pose()
-        bx, by = self.rig.workspace.basket_xy
-        jaw = rotation_matrix(here.q)[:, 1]
-        down = Pose(
-            (float(here.xyz[0]), float(here.xyz[1]), max(self.high, float(here.xyz[2]))),
-            tuple(float(v) for v in geo.tool_quat((0.0, 0.0, -1.0), jaw)),
+        carry = carry_tool_down(
+            here, self.rig.workspace.basket_xy, self.high, self.drop_z, p.speed, p.accel, self.guard
         )
-        high = float(down.xyz[2])
-        return [
-            Leg(down, p.speed, p.accel, guard=self.guard, label="tool down"),
-            Leg(
-                down.with_position((bx, by, high)),
-                p.speed,
-                p.accel,
-                guard=self.guard,
-                label="carry",
-            ),
-            Leg(
-                down.with_position((bx, by, self.drop_z)),
-                p.speed,
-                p.accel,
-                guard=self.guard,
-                label="over basket",
-                role=LegRole.OVER_BASKET,
-            ),
-            self._release(),
-        ]
+        return [*carry, self._release()]
 
     def _upright_legs(self) -> list[Leg]:
         """Swing about the base (joint 1 only) towards the basket, then a line over it.
@@ -285,14 +404,7 @@ class DropInBin(DrivesArm):
         p = self.params
         arm = self.rig.arm
         here = arm.tcp_pose()
-        q = np.asarray(arm.joint_positions(), dtype=float)
-        bx, by = self.rig.workspace.basket_xy
-        turn = math.atan2(by, bx) - math.atan2(float(here.xyz[1]), float(here.xyz[0]))
-        turn = (turn + math.pi) % (2.0 * math.pi) - math.pi
-        q1 = q.copy()
-        q1[0] += turn
-        quat, R = _turned_about_z(here.q, turn)
-        approach = geo.unit(R[:2, 2])
+        q1, quat, approach = base_swing(arm.joint_positions(), here, self.rig.workspace.basket_xy)
         self.quat = self.quat0 = quat
         self.approach_xy = self.approach0 = approach
         self.spot_tries = 0
@@ -316,29 +428,22 @@ class DropInBin(DrivesArm):
         ws = self.rig.workspace
         place = min(max(p.place_z, float(ws.table_z) + 0.05), self.drop_z)
         turns = [0.0]
-        if p.max_turn_deg > 0.0 and p.turn_step_deg > 0.0 and not self.no_turn:
-            # First the turns that point the approach along the basket's x or y axis, the
-            # one further from the robot first: objects and fingers in line with the walls
-            # pack tighter than turned ones, and the body stays on the robot's side.
-            ang = math.degrees(math.atan2(self.approach0[1], self.approach0[0]))
-            r = geo.unit(ws.basket_xy)
-            axes = sorted(
-                (0.0, 90.0, 180.0, -90.0),
-                key=lambda a: (
-                    -(math.cos(math.radians(a)) * r[0] + math.sin(math.radians(a)) * r[1])
-                ),
-            )[:2]
-            aligned = [((a - ang + 180.0) % 360.0) - 180.0 for a in axes]
-            turns = [t for t in aligned if abs(t) <= p.max_turn_deg] + turns
-            for k in range(1, int(p.max_turn_deg / p.turn_step_deg + 1e-9) + 1):
-                turns += [k * p.turn_step_deg, -k * p.turn_step_deg]
-        best: tuple[float, np.ndarray, np.ndarray, tuple[float, ...]] | None = None
-        for turn in turns:
-            a = math.radians(turn)
-            c, s_ = math.cos(a), math.sin(a)
-            approach = np.array([[c, -s_], [s_, c]]) @ self.approach0
-            quat = self.quat0 if turn == 0.0 else _turned_about_z(self.quat0, a)[0]
-            spot, g = drop_spot(
+        if not self.no_turn:
+            turns = drop_turns(self.approach0, ws.basket_xy, p.max_turn_deg, p.turn_step_deg)
+
+        def quat_for(turn: float) -> tuple[float, ...]:
+            return self.quat0 if turn == 0.0 else _turned_about_z(self.quat0, math.radians(turn))[0]
+
+        def reachable(turn: float, spot: np.ndarray, approach: np.ndarray) -> bool:
+            drop = spot + approach * p.hold_depth
+            q = quat_for(turn)
+            return all(
+                self.rig.arm.reachable(Pose((float(drop[0]), float(drop[1]), z), q))
+                for z in (self.drop_z, place)
+            )
+
+        def spot_for(approach: np.ndarray) -> tuple[np.ndarray, float]:
+            return drop_spot(
                 ws.basket_xy,
                 ws.basket_size,
                 approach,
@@ -350,70 +455,30 @@ class DropInBin(DrivesArm):
                 fill=ws.basket_xy,  # radial from the robot's base, at the origin
                 half=self.half,
             )
-            drop = spot + approach * p.hold_depth
-            if turn != 0.0 and not all(
-                self.rig.arm.reachable(Pose((float(drop[0]), float(drop[1]), z), quat))
-                for z in (self.drop_z, place)
-            ):
-                continue
-            if best is None or g > best[0] + 1e-9:
-                best = (g, spot, approach, quat)
-            if g >= 0.01:
-                break
-        assert best is not None  # the grasp's own approach is always a candidate
-        gap, self.spot, self.approach_xy, self.quat = best
+
+        choice = choose_drop(turns, self.approach0, reachable, spot_for)
+        gap, self.spot, self.approach_xy = choice.gap, choice.spot, choice.approach
+        self.quat = quat_for(choice.turn)
         self.turned = float(self.approach_xy @ self.approach0) < 1.0 - 1e-6
         if gap < 0.0:
             self.emit("info", f"basket crowded: the drop spot overlaps by {-gap * 100:.1f} cm")
         drop = self.spot + self.approach_xy * p.hold_depth
-        over = Pose((float(drop[0]), float(drop[1]), self.drop_z), self.quat)
-        here = self.rig.arm.tcp_pose()
-        legs = []
-        if float(here.xyz[2]) < self.drop_z - 1e-3:
-            legs.append(
-                Leg(
-                    here.with_position((here.xyz[0], here.xyz[1], self.drop_z)),
-                    p.speed,
-                    p.accel,
-                    guard=self.guard,
-                    label="rise",
-                )
-            )
-        speed = min(p.speed, p.turn_speed) if self.turned else p.speed
-        legs.append(
-            Leg(
-                over,
-                speed,
-                p.accel,
-                guard=self.guard,
-                label="over basket",
-                role=LegRole.OVER_BASKET,
-            )
-        )
         self.place = place
-        ft = getattr(self.rig, "ft", None)
-        lower_guard = self.guard
-        if ft is not None:
-            legs += [action_leg(None, "settle", dwell=0.1), action_leg(ft.zero, "zero F/T")]
-
-            def lower_guard() -> bool:
-                return self.guard() or ft.wrench().force_magnitude > p.place_force
+        speed = min(p.speed, p.turn_speed) if self.turned else p.speed
 
         def over_spot() -> None:
-            self.over_basket = True
+            self.guard.over_basket = True
 
-        legs.append(action_leg(over_spot, "over the spot"))
-        legs.append(
-            Leg(
-                over.with_position((float(drop[0]), float(drop[1]), place)),
-                p.place_speed,
-                p.accel,
-                guard=lower_guard,
-                label="lower into basket",
-                role=LegRole.LOWER_INTO_BASKET,
-            )
+        return lower_into_basket(
+            self.rig.arm.tcp_pose(),
+            Pose((float(drop[0]), float(drop[1]), self.drop_z), self.quat),
+            place,
+            (speed, p.speed, p.place_speed, p.accel),
+            self.guard,
+            getattr(self.rig, "ft", None),
+            p.place_force,
+            over_spot,
         )
-        return legs
 
     def _here_placed(self) -> Placed:
         """The held object as placed at the current drop spot (disc or rectangle)."""
@@ -425,35 +490,12 @@ class DropInBin(DrivesArm):
     def _release_legs(self) -> list[Leg]:
         """Open where the lowering ended, pull the fingers back along the approach, rise."""
         p = self.params
-        here = self.rig.arm.tcp_pose()
-        back = here.xyz[:2] - self.approach_xy * p.backoff
-        z = float(here.xyz[2])
         g = self.rig.gripper
-
-        def still_held() -> None:
-            # Partly opened jaws still touching the object (it leans on a finger): open
-            # fully before pulling back, or the finger drags it along.
-            if g.state().grasp_detected:
-                g.move(g.max_width, p.force)
-
+        here = self.rig.arm.tcp_pose()
         legs = [self._release(self.open_width)]
         if self.open_width < float(g.max_width):
-            legs.append(action_leg(still_held, "open fully if held", until=gripper_idle(g)))
-        return [
-            *legs,
-            Leg(
-                here.with_position((float(back[0]), float(back[1]), z)),
-                p.speed,
-                p.accel,
-                label="pull back",
-            ),
-            Leg(
-                here.with_position((float(back[0]), float(back[1]), max(z, self.drop_z))),
-                p.speed,
-                p.accel,
-                label="rise",
-            ),
-        ]
+            legs.append(open_if_held(g, p.force))
+        return [*legs, *pull_back(here, self.approach_xy, p.backoff, self.drop_z, p.speed, p.accel)]
 
     def update(self) -> Status:
         """Run the carry; check the release."""
@@ -463,7 +505,7 @@ class DropInBin(DrivesArm):
         if (
             self.stage is DropStage.UPRIGHT
             and r in (LegOutcome.GUARDED, LegOutcome.ERROR)
-            and not self.lost
+            and not self.guard.lost
             and self.runner.current is not None
             and self.runner.current.role is LegRole.LOWER_INTO_BASKET
             and float(self.rig.arm.tcp_pose().xyz[2]) > self.place + self.params.stack_tolerance
@@ -478,7 +520,7 @@ class DropInBin(DrivesArm):
             r is LegOutcome.DONE
             or (
                 r is LegOutcome.GUARDED
-                and not self.lost
+                and not self.guard.lost
                 and self.runner.guard_leg is not None
                 and self.runner.guard_leg.role is LegRole.LOWER_INTO_BASKET
             )
@@ -492,7 +534,7 @@ class DropInBin(DrivesArm):
             self.stage = DropStage.RELEASE
             self.runner = self.run_legs(self._release_legs())
             return Status.RUNNING
-        if r is LegOutcome.GUARDED and self.stage is DropStage.UPRIGHT and self.over_basket:
+        if r is LegOutcome.GUARDED and self.stage is DropStage.UPRIGHT and self.guard.over_basket:
             # Slipped out over the basket: it fell in. Open and check as after a drop.
             self.stage = DropStage.RELEASE
             self.runner = self.run_legs(self._release_legs())

@@ -32,8 +32,10 @@ shared by these behaviours; it is created fresh for each run.
 
 from __future__ import annotations
 
-from behaviours.probe_shape import ProbeKind, ProbePhase, ProbeShapeFT, ProbeShapeParams
-from behaviours.ranked_grasp import RankedGrasp, RankedGraspParams
+from behaviours.grasp_plan import GraspSession
+from behaviours.probe_plan import ProbeKind, ProbeSession
+from behaviours.probe_shape import BEHAVIOURS as _PROBE_STEPS
+from behaviours.ranked_grasp import BEHAVIOURS as _GRASP_STEPS
 from behaviours.run_memory import (
     MEMORY_PORT,
     DescendRecorded,
@@ -55,14 +57,11 @@ __all__ = [
     "DescendRecordedParams",
     "DescendRecorded",
     "ProbeKind",
-    "ProbePhase",
-    "ProbeShapeParams",
-    "ProbeShapeFT",
-    "RankedGraspParams",
-    "RankedGrasp",
+    "ProbeSession",
+    "GraspSession",
     "RecordOutcomeParams",
     "RecordOutcome",
     "BEHAVIOURS",
 ]
 
-BEHAVIOURS = [DescendRecorded, ProbeShapeFT, RankedGrasp, RecordOutcome]
+BEHAVIOURS = [DescendRecorded, *_PROBE_STEPS, *_GRASP_STEPS, RecordOutcome]

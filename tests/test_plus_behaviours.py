@@ -17,6 +17,7 @@ import pytest
 
 from behaviours import plus
 from behaviours.geometry import Rect
+from behaviours.ranked_grasp import RankGraspsParams
 from bt_blind.loader import load_tree
 from bt_blind.runner import Runner
 
@@ -168,7 +169,10 @@ def test_memory_failures_near_and_shape_json_round_trip() -> None:
 def test_tree_loads_and_registers_its_behaviours() -> None:
     tree = load_tree("clear_table_plus")
     types = {n.type_name for n in tree.nodes}
-    assert {"DescendRecorded", "ProbeShapeFT", "RankedGrasp", "RecordOutcome"} <= types
+    steps = {"PlanSearchLines", "ProbeLine", "PlanProbeRound", "FitOutline", "RankGrasps"}
+    assert {"DescendRecorded", "RecordOutcome", "DropInBin"} | steps <= types
+    steps |= {"NextGrasp", "MoveOverGrasp", "CloseOnObject", "CheckJawWidth", "BackOut"}
+    assert steps <= types
     assert "/plus_memory" in tree.keys
 
 
@@ -182,7 +186,7 @@ def test_a_bottle_knocked_over_is_grasped_from_above() -> None:
     res, info = _run(scene)
     assert info["objects_in_bin"] == 1, _describe(res)
     fit = _fits(res)[0]
-    assert fit["length"] > plus.RankedGraspParams().lying_length, fit
+    assert fit["length"] > RankGraspsParams().lying_length, fit
     grasped = [e for e in res.events if e.kind == "grasp_result" and e.data.get("success")]
     assert grasped and "(top" in grasped[0].message, _describe(res)
 

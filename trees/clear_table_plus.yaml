@@ -165,11 +165,17 @@ root:
                                                       shape: shape
                                                       center: center
                                                       grasp_z: grasp_z
-                                                - behaviour: RankedGrasp
-                                                  name: Grasp
-                                                  params: {max_attempts: "${max_attempts}"}
-                                                  inputs: {shape: shape, grasp_z: grasp_z}
-                                                  outputs: {plus_memory: /plus_memory}
+                                                - subtree:
+                                                    file: grasp_plus.yaml
+                                                    name: Grasp
+                                                    params: {max_attempts: "${max_attempts}"}
+                                                    remap:
+                                                      shape: shape
+                                                      grasp_z: grasp_z
+                                                      grasp_pose: grasp_pose
+                                                      grasp_attempts: grasp_attempts
+                                                      grasp_width: grasp_width
+                                                      grasp_depth: grasp_depth
                                                 - behaviour: DropInBin
                                                   name: DropInBin
                                                   params:

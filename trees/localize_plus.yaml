@@ -8,6 +8,8 @@ tree: localize_plus
 description: >
   Tool-down posture, then F/T search lines across the footprint (centre line first), probes
   converging on the object from seven directions, and a rectangle or circle fitted to them.
+# Each phase is a node: the viewer shows which one runs, and a round can be dropped or
+# reordered here. A loop over the queued lines ends when ProbeLine finds none left.
 params:
   scan_speed:
     type: float
@@ -28,12 +30,73 @@ root:
     children:
       - behaviour: MoveHome
         name: ToolDown
-      - behaviour: ProbeShapeFT
-        name: ProbeShape
-        params:
-          scan_speed: "${scan_speed}"
-          probe_height: "${probe_height}"
-          grasp_height: "${grasp_height}"
+      - behaviour: PlanSearchLines
+        name: PlanSearch
+        params: {probe_height: "${probe_height}"}
         inputs: {footprint: footprint, min_z: min_z}
-        outputs: {shape: shape, center: center, grasp_z: grasp_z, approach: approach,
-                  plus_memory: /plus_memory}
+        outputs: {probe: probe, plus_memory: /plus_memory}
+      - failure_is_success:
+          name: Search
+          child:
+            repeat:
+              name: EachSearchLine
+              num_success: -1
+              child:
+                behaviour: ProbeLine
+                name: SearchLine
+                params: {scan_speed: "${scan_speed}", stop_on_contact: true}
+                outputs: {probe: probe, plus_memory: /plus_memory}
+      - behaviour: PlanProbeRound
+        name: PlanRound1
+        params: {round: 1}
+        outputs: {probe: probe}
+      - failure_is_success:
+          name: Round1
+          child:
+            repeat:
+              name: EachRound1Line
+              num_success: -1
+              child:
+                behaviour: ProbeLine
+                name: Round1Line
+                params: {scan_speed: "${scan_speed}"}
+                outputs: {probe: probe, plus_memory: /plus_memory}
+      - behaviour: PlanProbeRound
+        name: PlanRound2
+        params: {round: 2}
+        outputs: {probe: probe}
+      - failure_is_success:
+          name: Round2
+          child:
+            repeat:
+              name: EachRound2Line
+              num_success: -1
+              child:
+                behaviour: ProbeLine
+                name: Round2Line
+                params: {scan_speed: "${scan_speed}"}
+                outputs: {probe: probe, plus_memory: /plus_memory}
+      - behaviour: PlanProbeRound
+        name: PlanRound3
+        params: {round: 3}
+        outputs: {probe: probe}
+      - failure_is_success:
+          name: Round3
+          child:
+            repeat:
+              name: EachRound3Line
+              num_success: -1
+              child:
+                behaviour: ProbeLine
+                name: Round3Line
+                params: {scan_speed: "${scan_speed}"}
+                outputs: {probe: probe, plus_memory: /plus_memory}
+      - behaviour: LeaveProbedObject
+        name: LeaveObject
+        params: {scan_speed: "${scan_speed}"}
+        inputs: {probe: probe}
+      - behaviour: FitOutline
+        name: FitOutline
+        params: {grasp_height: "${grasp_height}"}
+        inputs: {probe: probe}
+        outputs: {shape: shape, center: center, grasp_z: grasp_z, approach: approach}
