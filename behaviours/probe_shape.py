@@ -162,14 +162,20 @@ class PlanSearchLines(BlindBehaviour):
 
 
 @dataclass(frozen=True)
-class ProbeLineParams:
-    """Parameters of :class:`ProbeLine`."""
+class LeaveProbedObjectParams:
+    """Parameters of :class:`LeaveProbedObject` (and the moves of :class:`ProbeLine`)."""
 
-    scan_speed: float = _doc(0.08, "Guarded scan speed (m/s), the paper's.")
+    backoff: float = _doc(0.03, "After a contact, back off this far before rising (m).")
+    scan_speed: float = _doc(0.08, "Guarded scan speed (m/s), the paper's; the back off's too.")
     scan_accel: float = _doc(0.5, "Scan acceleration (m/s^2).")
     transit_speed: float = _doc(0.4, "Speed of the moves between probes (m/s).")
+
+
+@dataclass(frozen=True)
+class ProbeLineParams(LeaveProbedObjectParams):
+    """Parameters of :class:`ProbeLine`."""
+
     descend_speed: float = _doc(0.2, "Speed of the descent to the probe height (m/s).")
-    backoff: float = _doc(0.03, "After a contact, back off this far before rising (m).")
     force_threshold: float = _doc(3.0, "Lateral force (N) that counts as a contact.")
     debounce: int = _doc(3, "Ticks in a row above force_threshold that make a contact.")
     landing_threshold: float = _doc(6.0, "Force (N) that aborts a descent to the probe height.")
@@ -464,16 +470,6 @@ class PlanProbeRound(BlindBehaviour):
 
 
 # --------------------------------------------------------------------------- leave and fit
-
-
-@dataclass(frozen=True)
-class LeaveProbedObjectParams:
-    """Parameters of :class:`LeaveProbedObject`."""
-
-    backoff: float = _doc(0.03, "Back off the last contact this far before rising (m).")
-    scan_speed: float = _doc(0.08, "Speed of the back off (m/s).")
-    scan_accel: float = _doc(0.5, "Acceleration of the back off (m/s^2).")
-    transit_speed: float = _doc(0.4, "Speed of the rise (m/s).")
 
 
 class LeaveProbedObject(MovingBehaviour):

@@ -16,6 +16,7 @@ from behaviours.geometry import Rect
 from hardware.interfaces import Workspace
 
 GEOMETRY = pp.ProbeGeometry(0.03, 0.105)
+TRIM = {"refine_rms": 0.006, "max_length": 0.2, "max_dropped": 4, "cluster_radius": 0.14}
 
 
 def _record(shape: sf.Shape, start, direction) -> sf.ProbeRecord:
@@ -76,15 +77,7 @@ def test_trimmed_fit_sets_a_neighbours_contacts_aside() -> None:
     c = np.array([0.0, 0.6])
     recs = [_record(box, c - 0.3 * np.array(d), d) for d in ((0, -1), (1, 0), (-1, 0), (0, 1))]
     recs += [_record(box, c - 0.3 * np.array(d), d) for d in ((1, 1), (-1, 1), (1, -1))]
-    good, notes = pp.trimmed_fit(
-        recs,
-        recs[0],
-        GEOMETRY,
-        refine_rms=0.006,
-        max_length=0.2,
-        max_dropped=4,
-        cluster_radius=0.14,
-    )
+    good, notes = pp.trimmed_fit(recs, recs[0], GEOMETRY, **TRIM)
     assert good is not None and notes == []
     assert good.shape.length == pytest.approx(0.08, abs=0.01)
     # A neighbour 30 cm away stopped one more probe: it is set aside, the box stays.
@@ -94,15 +87,7 @@ def test_trimmed_fit_sets_a_neighbours_contacts_aside() -> None:
         _record(other, (0.6, 0.6), (-1.0, 0.0)),
         _record(other, (0.3, 0.9), (0.0, -1.0)),
     ]
-    fit, notes = pp.trimmed_fit(
-        recs2,
-        recs[0],
-        GEOMETRY,
-        refine_rms=0.006,
-        max_length=0.2,
-        max_dropped=4,
-        cluster_radius=0.14,
-    )
+    fit, notes = pp.trimmed_fit(recs2, recs[0], GEOMETRY, **TRIM)
     assert fit is not None and fit.shape.length < 0.2
     assert math.dist(fit.shape.c, (0.0, 0.6)) < 0.01
     assert any("neighbour set aside" in n or "dropped" in n for n in notes)
