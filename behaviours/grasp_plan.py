@@ -1,5 +1,9 @@
 """Planning of ranked grasps on a fitted outline: candidates, ranking, the jaw-width verdict.
 
+:func:`grasp_candidates` gives the lateral grasps along a fitted shape's
+principal axes, ranked by how well the 15 cm gripper fits across the object,
+how radial the approach is (UR wrist) and how much clearance the fingers get.
+
 Pure functions over plain values (the outline, the workspace, the run's free
 space), used by the grasp steps of :mod:`behaviours.ranked_grasp` and tested on
 their own. :class:`GraspSession` is the typed blackboard value those steps
@@ -9,16 +13,23 @@ share while they try the candidates one after the other (docs/plus.md).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
+from enum import Enum
 from typing import Any
 
 import numpy as np
 
 from behaviours import geometry as geo
 from behaviours import shape_fit as sf
+from behaviours.free_space import FreeSpace
+from behaviours.shape_fit import perp as _perp
 from hardware.interfaces import Pose, Workspace
 
 __all__ = [
+    "GraspKind",
+    "GraspCandidate",
+    "grasp_candidates",
     "Ranking",
     "GraspPoses",
     "GraspSession",
@@ -32,6 +43,148 @@ __all__ = [
     "depth_along",
     "jaw_verdict",
 ]
+
+# --------------------------------------------------------------------------- candidates
+
+
+class GraspKind(Enum):
+    """How the jaws come to the object: from its side (lateral) or from above (top)."""
+
+    LATERAL = "lateral"
+    TOP = "top"
+
+
+@dataclass(frozen=True)
+class GraspCandidate:
+    """A grasp: approach direction, TCP (fingertip) target, expected closed width.
+
+    ``across`` is the object's width between the jaws (the fit's), ``clearance``
+    the room each finger has when the jaws are open, ``score`` the ranking
+    value (higher first), ``label`` says which axis and variant it is (for
+    people), ``kind`` whether it is a lateral or a top grasp (for code).
+    """
+
+    approach: tuple[float, float]
+    target: tuple[float, float]
+    across: float
+    clearance: float
+    score: float
+    label: str = ""
+    center: tuple[float, float] = (0.0, 0.0)
+    depth: float = 0.0
+    kind: GraspKind = GraspKind.LATERAL
+
+
+def grasp_candidates(
+    shape: sf.Shape,
+    *,
+    max_opening: float = 0.15,
+    finger_length: float = 0.08,
+    min_clearance: float = 0.01,
+    base_xy: Sequence[float] = (0.0, 0.0),
+    max_off_radial_deg: float = 180.0,
+    preferred_turn_deg: float = 45.0,
+    reach_weight: float = 0.3,
+    side_offsets: Sequence[float] = (0.0, 0.015, -0.015),
+    yaw_offsets_deg: Sequence[float] = (0.0, 12.0, -12.0),
+    circle_dirs_deg: Sequence[float] = (0.0, 25.0, -25.0, 50.0, -50.0),
+) -> list[GraspCandidate]:
+    """Lateral grasps ranked by gripper fit, for a fitted shape.
+
+    Rectangles: approaches along both principal axes (both senses), so the
+    jaws close across the other axis; a candidate whose width across leaves
+    less than ``min_clearance`` per finger is dropped. Circles: the radial
+    approach (from the base outwards) and turns of it. Each base candidate's
+    score adds the finger clearance (capped at 3 cm, normalised) and a reach
+    term (below); approaches more than ``max_off_radial_deg`` off the radial
+    direction are dropped. Variants (sideways shifts, small
+    turns) follow all base candidates, best first. The target puts the
+    object's centre ``depth`` behind the fingertips, so it sits between the
+    fingers without reaching the finger bridges ``finger_length`` behind the
+    tips (an object longer than that along the approach sticks out past them).
+
+    The reach term prefers approaches turned ``preferred_turn_deg`` counter-clockwise
+    from the radial direction: a UR arm reaching over the table with a
+    horizontal tool cannot point it straight away from its base near the base's
+    axis (the shoulder offset), and from its tool-down posture it reaches
+    approaches turned to its left with the wrist above the tool (measured in
+    the simulator, docs/plus.md).
+    """
+    c = shape.c
+    radial = c - np.asarray(base_xy, dtype=float)[:2]
+    nr = float(np.linalg.norm(radial))
+    radial = radial / nr if nr > 1e-9 else np.array([0.0, 1.0])
+    bases: list[tuple[np.ndarray, float, str]] = []
+    if shape.kind == "circle":
+        yaw0 = math.atan2(radial[1], radial[0])
+        for dd in circle_dirs_deg:
+            a = yaw0 + math.radians(dd)
+            bases.append((np.array([math.cos(a), math.sin(a)]), shape.length, f"radial{dd:+.0f}"))
+    else:
+        e1 = shape.axis
+        e2 = _perp(e1)
+        for d, across, lab in ((e1, shape.width, "long"), (e2, shape.length, "short")):
+            for sgn in (1.0, -1.0):
+                bases.append((sgn * d, across, f"along-{lab}{'+' if sgn > 0 else '-'}"))
+    scored = []
+    for d, across, lab in bases:
+        clearance = (max_opening - across) / 2.0
+        if clearance < min_clearance:
+            continue
+        cosr = float(d @ radial)
+        off = math.degrees(math.acos(max(-1.0, min(1.0, cosr))))
+        if off > max_off_radial_deg:
+            continue
+        t = math.radians(preferred_turn_deg)
+        pref = np.array(
+            [
+                math.cos(t) * radial[0] - math.sin(t) * radial[1],
+                math.sin(t) * radial[0] + math.cos(t) * radial[1],
+            ]
+        )
+        score = min(clearance, 0.03) / 0.03 + reach_weight * float(d @ pref)
+        scored.append((score, d, across, clearance, lab))
+    scored.sort(key=lambda t: -t[0])
+    out: list[GraspCandidate] = []
+    variants = [(s, y) for y in yaw_offsets_deg for s in side_offsets]
+    variants.sort(key=lambda v: (abs(v[1]) > 0, abs(v[0]) > 0))
+    for k, (s_off, y_off) in enumerate(variants):
+        for score, d0, _across, _clearance, lab in scored:
+            a = math.radians(y_off)
+            d = np.array(
+                [
+                    math.cos(a) * d0[0] - math.sin(a) * d0[1],
+                    math.sin(a) * d0[0] + math.cos(a) * d0[1],
+                ]
+            )
+            half_along = shape.extent_along(d)
+            half_across = shape.extent_along(_perp(d))
+            across_v = 2 * half_across
+            clear_v = (max_opening - across_v) / 2.0
+            if clear_v < min_clearance:
+                continue
+            # The object's centre sits ``depth`` behind the fingertips: far enough in to
+            # be held across its widest section, never so deep that its far side reaches
+            # the finger bridges near the palm (it may stick out past the tips instead).
+            depth = max(min(half_along + 0.005, finger_length - half_along - 0.005), 0.02)
+            center = c + _perp(d) * s_off
+            target = center + d * depth
+            out.append(
+                GraspCandidate(
+                    (float(d[0]), float(d[1])),
+                    (float(target[0]), float(target[1])),
+                    float(across_v),
+                    float(clear_v),
+                    float(score - 0.1 * k),
+                    lab + ("" if k == 0 else f" side{s_off:+.3f} yaw{y_off:+.0f}"),
+                    (float(center[0]), float(center[1])),
+                    depth,
+                )
+            )
+    return out
+
+
+# --------------------------------------------------------------------------- ranking
 
 #: Ranking penalty of an approach whose arm corridor crosses the basket (below every other).
 BASKET_PENALTY = 10.0
@@ -71,7 +224,7 @@ class GraspPoses:
     orientation (lateral grasps only).
     """
 
-    candidate: sf.GraspCandidate
+    candidate: GraspCandidate
     over: Pose
     pre: Pose
     grasp: Pose
@@ -94,7 +247,7 @@ class GraspSession:
     shape: sf.Shape
     z: float
     ranking: Ranking
-    cands: list[sf.GraspCandidate]
+    cands: list[GraspCandidate]
     index: int = -1
     ref_try: int = 0
     attempts: int = 0
@@ -108,12 +261,12 @@ class GraspSession:
     notes: list[str] = field(default_factory=list)
 
     @property
-    def candidate(self) -> sf.GraspCandidate | None:
+    def candidate(self) -> GraspCandidate | None:
         """The candidate being tried (None before the first)."""
         return self.poses.candidate if self.poses is not None else None
 
 
-def top_candidates(shape: sf.Shape, r: Ranking, lying: bool = False) -> list[sf.GraspCandidate]:
+def top_candidates(shape: sf.Shape, r: Ranking, lying: bool = False) -> list[GraspCandidate]:
     """Grasps from above for an outline too long to stand: jaws across its width.
 
     A rectangle at least ``lying_length`` long is no standing object of a
@@ -145,7 +298,7 @@ def top_candidates(shape: sf.Shape, r: Ranking, lying: bool = False) -> list[sf.
         target = np.asarray(shape.c, dtype=float) + axis * off
         label = "top" + (f" along{off:+.2f}" if off else "") + (f" yaw{turn:+.0f}" if turn else "")
         out.append(
-            sf.GraspCandidate(
+            GraspCandidate(
                 approach=(float(jaw[0]), float(jaw[1])),
                 target=(float(target[0]), float(target[1])),
                 across=float(shape.width),
@@ -153,15 +306,15 @@ def top_candidates(shape: sf.Shape, r: Ranking, lying: bool = False) -> list[sf.
                 score=0.0,
                 label=label,
                 center=(float(shape.c[0]), float(shape.c[1])),
-                kind=sf.GraspKind.TOP,
+                kind=GraspKind.TOP,
             )
         )
     return out
 
 
 def rank_by_free_space(
-    cands: list[sf.GraspCandidate], r: Ranking, free: sf.FreeSpace, ws: Workspace
-) -> list[sf.GraspCandidate]:
+    cands: list[GraspCandidate], r: Ranking, free: FreeSpace, ws: Workspace
+) -> list[GraspCandidate]:
     """Prefer approaches whose arm corridor is known empty (stable sort).
 
     With a lateral tool the wrist and forearm reach back along the approach,
@@ -177,7 +330,7 @@ def rank_by_free_space(
     hy = ws.basket_size[1] / 2 + r.basket_margin
     basket = geo.Rect(bx - hx, bx + hx, by - hy, by + hy)
 
-    def known(c: sf.GraspCandidate) -> float:
+    def known(c: GraspCandidate) -> float:
         d = np.asarray(c.approach, dtype=float)
         pre = np.asarray(c.target, dtype=float) - d * r.approach_distance
         pts = [pre - d * t for t in (0.0, 0.1, 0.2, 0.3, 0.4)]
@@ -190,8 +343,8 @@ def rank_by_free_space(
 
 
 def ranked_candidates(
-    outline: sf.FittedOutline, r: Ranking, free: sf.FreeSpace, ws: Workspace
-) -> list[sf.GraspCandidate]:
+    outline: sf.FittedOutline, r: Ranking, free: FreeSpace, ws: Workspace
+) -> list[GraspCandidate]:
     """Every candidate for a fitted outline, in the order they are tried.
 
     Grasps from above for a lying rectangle first; then the lateral grasps of
@@ -200,11 +353,11 @@ def ranked_candidates(
     by how much of their arm corridor is known free.
     """
     shape, alt = outline.shape, outline.alt
-    cands: list[sf.GraspCandidate] = []
+    cands: list[GraspCandidate] = []
     for s in (shape, alt):
         if s is None:
             continue
-        these = sf.grasp_candidates(
+        these = grasp_candidates(
             s,
             max_opening=r.max_opening,
             min_clearance=r.min_clearance,
@@ -219,15 +372,15 @@ def ranked_candidates(
 def replanned(
     session: GraspSession,
     shape: sf.Shape,
-    free: sf.FreeSpace | None,
+    free: FreeSpace | None,
     ws: Workspace | None,
-) -> list[sf.GraspCandidate]:
+) -> list[GraspCandidate]:
     """The candidates tried so far, then ``shape``'s not tried yet (ranked by corridor
     when ``free`` and ``ws`` are given)."""
     r = session.ranking
     done = session.cands[: session.index + 1]
     tried = {c.label for c in done}
-    rest = sf.grasp_candidates(shape, max_opening=r.max_opening, min_clearance=r.min_clearance)
+    rest = grasp_candidates(shape, max_opening=r.max_opening, min_clearance=r.min_clearance)
     rest = [c for c in rest if c.label not in tried]
     if free is not None and ws is not None:
         rest = rank_by_free_space(rest, r, free, ws)
@@ -293,7 +446,7 @@ class JawVerdict:
 
 
 def jaw_verdict(
-    cand: sf.GraspCandidate,
+    cand: GraspCandidate,
     shape: sf.Shape,
     width: float,
     holds: bool,
@@ -314,7 +467,7 @@ def jaw_verdict(
     """
     expected = cand.across
     fits = width_ratio * expected <= width <= expected + max_width_excess
-    if cand.kind is sf.GraspKind.TOP:
+    if cand.kind is GraspKind.TOP:
         fits = width_ratio * expected <= width <= max_opening - 0.01
     fits = fits or abs(width - shape.length) <= other_side_tol
     if holds and fits:

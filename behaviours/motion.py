@@ -1,26 +1,39 @@
 """Motion behaviours the pipeline's trees need: home, move, retreat, gripper, F/T zeroing.
 
-Besides the behaviours, this module holds :class:`LegRunner`, the small
-non-blocking executor every moving behaviour of the pipeline uses: a list of
-Cartesian-linear legs, each started with ``arm.move_linear`` and watched tick
-by tick, optionally guarded by a stop condition (F/T contact, skin contact,
-grasp lost), with a rig-time watchdog. Nothing here blocks or raises on a
-hardware outcome; every failure path returns FAILURE with a reason.
+Also the bases of every moving behaviour (:class:`DrivesArm`,
+:class:`MovingBehaviour`), which drive the arm through the legs of
+:mod:`behaviours.legs` (re-exported here: ``Leg``, ``LegRunner``, ...). Nothing
+here blocks or raises on a hardware outcome; every failure path returns
+FAILURE with a reason.
 """
 
 import math
-from collections.abc import Callable
-from dataclasses import dataclass, field, replace
-from enum import Enum
+from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import numpy as np
 
 from behaviours import geometry as geo
+from behaviours.legs import (
+    TRANSIT_ACCEL,
+    TRANSIT_SPEED,
+    Leg,
+    LegOutcome,
+    LegRole,
+    LegRunner,
+    _raised_message,
+    action_leg,
+    gripper_idle,
+    raised_clear,
+)
 from bt_blind.behaviour import BlindBehaviour, Port, Status
-from hardware.interfaces import Pose, quat_slerp
+from hardware.interfaces import Pose
 
 __all__ = [
+    "TRANSIT_SPEED",
+    "TRANSIT_ACCEL",
+    "DrivesArm",
+    "MovingBehaviour",
     "Leg",
     "LegOutcome",
     "LegRole",
@@ -38,13 +51,6 @@ __all__ = [
     "BEHAVIOURS",
     "orientation_quat",
 ]
-
-#: How far above the envelope's slow zone a line that crosses it is split (m).
-_ZONE_MARGIN = 0.005
-
-#: UR10e-safe defaults (m/s, m/s^2): well inside the robot's 1 m/s TCP limit.
-TRANSIT_SPEED = 0.35
-TRANSIT_ACCEL = 1.0
 
 
 def _doc(default: Any, doc: str) -> Any:
@@ -66,359 +72,6 @@ def orientation_quat(name: str, yaw_deg: float = 0.0) -> np.ndarray:
     if name == "lateral":
         return geo.lateral_grasp_quat(d)
     raise ValueError(f"unknown orientation {name!r} (expected down, forward or lateral)")
-
-
-def gripper_idle(gripper: Any) -> Callable[[], bool]:
-    """A leg's ``until``: the gripper has finished its motion (not busy)."""
-    return lambda: not gripper.state().busy
-
-
-class LegOutcome(Enum):
-    """What :meth:`LegRunner.poll` says of a plan after one tick."""
-
-    RUNNING = "running"
-    #: Every leg finished.
-    DONE = "done"
-    #: A guard fired; the arm was stopped and has come to rest.
-    GUARDED = "guarded"
-    #: A leg could not run or was aborted (:attr:`LegRunner.error` says why).
-    ERROR = "error"
-
-
-class LegRole(Enum):
-    """What a leg is for, where a behaviour's next step depends on which leg ended.
-
-    The ``label`` names a leg for people (failure reasons, envelope notes); the
-    role is what code compares.
-    """
-
-    MOVE = "move"
-    RISE = "rise"
-    SCAN = "scan"
-    PROBE_DOWN = "down to probe height"
-    HOME = "home"
-    HOME_JOINTS = "home joints"
-    UNWIND = "unwind"
-    OVER = "over"
-    REFERENCE_TURN = "reference turn"
-    PRE_GRASP_DOWN = "down to pre-grasp"
-    OVER_BASKET = "over basket"
-    LOWER_INTO_BASKET = "lower into basket"
-
-
-@dataclass
-class Leg:
-    """One step of a plan: a linear (or joint) motion, or an action followed by a wait.
-
-    A motion leg has a target ``pose`` (or ``joints``), speed and acceleration;
-    ``guard()`` is polled every tick while it runs, and a true value stops the
-    arm and ends the plan as *guarded* (contact found). An action leg has
-    ``pose=None``: it calls ``action()`` once, then waits at least ``dwell``
-    rig seconds and until ``until()`` is true (at most ``timeout``).
-    ``label`` names the leg in failure reasons, ``role`` says what it is for
-    (:class:`LegRole`, what behaviours compare); an ``optional`` leg that is
-    refused or aborted is skipped instead of failing the plan.
-    """
-
-    pose: Pose | None
-    speed: float = TRANSIT_SPEED
-    accel: float = TRANSIT_ACCEL
-    guard: Callable[[], bool] | None = None
-    label: str = "move"
-    joints: np.ndarray | None = None
-    action: Callable[[], Any] | None = None
-    until: Callable[[], bool] | None = None
-    dwell: float = 0.0
-    timeout: float = 5.0
-    optional: bool = False
-    role: LegRole = LegRole.MOVE
-
-
-def action_leg(
-    action: Callable[[], Any] | None,
-    label: str,
-    *,
-    until: Callable[[], bool] | None = None,
-    dwell: float = 0.0,
-    timeout: float = 5.0,
-) -> Leg:
-    """A leg that runs ``action`` and waits (``dwell`` seconds, then until ``until()``)."""
-    return Leg(None, label=label, action=action, until=until, dwell=dwell, timeout=timeout)
-
-
-def _along(a: Pose, b: Pose, s: float) -> Pose:
-    """The pose a fraction ``s`` of the way along the straight line from ``a`` to ``b``."""
-    return Pose(
-        tuple(float(v) for v in a.xyz + s * (b.xyz - a.xyz)),
-        tuple(float(v) for v in quat_slerp(a.q, b.q, s)),
-    )
-
-
-def raised_clear(envelope: Any, pose: Pose, q_near: np.ndarray | None = None) -> tuple[Pose, float]:
-    """``pose`` raised as far as ``envelope`` needs for the body to keep its clearances, and by how much.
-
-    ``q_near``: where the arm comes from in a straight line (None: a pose planned
-    ahead, in whichever configuration needs the least lift). Unchanged (lift 0)
-    when it is clear already, or when no raise of under 0.5 m helps.
-    """
-    lift = envelope.lift_to_clear(pose, q_near)
-    if not 0.0 < lift < 0.5:
-        return pose, 0.0
-    return pose.with_position(pose.xyz + [0.0, 0.0, lift]), lift
-
-
-def _raised_message(raised: Pose, lift: float) -> str:
-    return (
-        f"raised {1000 * lift:.0f} mm to z = {raised.xyz[2]:.3f} m: lower, the arm would break "
-        "its clearance above the table"
-    )
-
-
-class LegRunner:
-    """Runs legs one after the other on an arm without blocking, planned inside its envelope.
-
-    Call :meth:`poll` once per tick; it returns a :class:`LegOutcome`: ``RUNNING``,
-    ``DONE`` (every leg finished), ``GUARDED`` (a guard fired, the arm was stopped
-    and has come to rest; :attr:`guard_pose` is the TCP pose when it fired) or
-    ``ERROR`` (:attr:`error` says why: unreachable target, a refused or aborted
-    command, a watchdog timeout).
-
-    When the arm has a safety envelope (``arm.envelope``, as the rigs' safety
-    layer has), each leg is planned inside it as it starts (:meth:`within`):
-    speeds and accelerations above the caps are lowered to them, a line that
-    enters the slow zone is split where it crosses it and runs at the slow
-    speed below, and a linear target the body cannot reach with its
-    clearances is raised until it can. Each change is reported through
-    ``note(message, **data)`` (the behaviours turn it into an ``envelope``
-    event), never made silently; the safety layer still refuses what is left.
-
-    ``on_guarded(leg, start, end, touched)`` is called when a guarded linear leg
-    ends: where it began and where the TCP was when it ended (the guard's pose
-    when the guard fired), so a behaviour can report the path it searched.
-    """
-
-    def __init__(
-        self,
-        arm: Any,
-        clock: Any,
-        legs: list[Leg],
-        *,
-        timeout_factor: float = 10.0,
-        note: Callable[..., Any] | None = None,
-        on_guarded: Callable[[Leg, Pose, Pose, bool], Any] | None = None,
-    ):
-        self.arm = arm
-        self.clock = clock
-        self.envelope = getattr(arm, "envelope", None)
-        self.note = note
-        self.on_guarded = on_guarded
-        self._leg_start: Pose | None = None
-        self._noted: set[str] = set()
-        self.legs = list(legs)
-        self.index = 0
-        self.cmd: int | None = None
-        self.started_at = 0.0
-        self.deadline = math.inf
-        self.stopping = False
-        self.timeout_factor = timeout_factor
-        self.error: str | None = None
-        self.guard_pose: Pose | None = None
-        self.guard_leg: Leg | None = None
-
-    @property
-    def current(self) -> Leg | None:
-        """The leg in progress (None when all are done)."""
-        return self.legs[self.index] if self.index < len(self.legs) else None
-
-    def _say(self, message: str, **data: Any) -> None:
-        if self.note is not None and message not in self._noted:
-            self._noted.add(message)
-            self.note(message, **data)
-
-    def _lowered(self, leg: Leg, speed: float, accel: float, unit: str, kind: str) -> None:
-        parts = []
-        if speed < leg.speed - 1e-9:
-            parts.append(f"{kind}speed {leg.speed:.3g} -> {speed:.3g} {unit}")
-        if accel < leg.accel - 1e-9:
-            parts.append(f"{kind}acceleration {leg.accel:.3g} -> {accel:.3g} {unit}^2")
-        if parts:
-            self._say(f"{leg.label}: {', '.join(parts)} (the envelope's caps)", label=leg.label)
-
-    def within(self, leg: Leg) -> Leg:
-        """The leg planned inside the envelope (the legs after it may gain a split-off part)."""
-        env = self.envelope
-        if env is None or (leg.pose is None and leg.joints is None):
-            return leg
-        lim = env.limits
-        q_now = np.asarray(self.arm.joint_positions(), dtype=float)
-        if leg.joints is not None:
-            speed = min(leg.speed, lim.max_joint_speed)
-            accel = min(leg.accel, lim.max_joint_accel)
-            speed = min(speed, env.tcp_speed_cap(q_now, np.asarray(leg.joints, float), speed))
-            self._lowered(leg, speed, accel, "rad/s", "joint ")
-            return replace(leg, speed=speed, accel=accel)
-        speed = min(leg.speed, lim.max_linear_speed)
-        accel = min(leg.accel, lim.max_linear_accel)
-        self._lowered(leg, speed, accel, "m/s", "")
-        assert leg.pose is not None
-        pose, lift = raised_clear(env, leg.pose, q_now)
-        if lift > 0.001:
-            self._say(f"{leg.label}: {_raised_message(pose, lift)}", label=leg.label, lift=lift)
-        here = self.arm.tcp_pose()
-        if leg.guard is not None:
-            # A guarded leg searches up to its target: where the envelope ends the
-            # line first (the tool nearing the base, say), the search ends there.
-            reach = env.line_reach(q_now, pose)
-            if reach < 1.0:
-                pose = _along(here, pose, reach)
-                self._say(
-                    f"{leg.label}: ends after {100 * reach:.0f} % of the line, at "
-                    f"{np.round(pose.xyz, 3).tolist()}: further, the arm would leave the envelope",
-                    label=leg.label,
-                    reach=reach,
-                )
-        return self._slow_zone(replace(leg, pose=pose, speed=speed, accel=accel), here)
-
-    def _slow_zone(self, leg: Leg, here: Pose) -> Leg:
-        """A line into the slow zone at its speed cap there: split at its edge, or slowed whole."""
-        lim = self.envelope.limits
-        assert leg.pose is not None
-        z0, z1, zs = float(here.xyz[2]), float(leg.pose.xyz[2]), lim.slow_zone_z
-        if min(z0, z1) >= zs - 1e-9 or leg.speed <= lim.slow_speed + 1e-12:
-            return leg
-        slow = replace(leg, speed=lim.slow_speed)
-        edge = zs + _ZONE_MARGIN  # a little above the zone: the arm stops within mm of a target
-        if max(z0, z1) <= edge:
-            self._say(
-                f"{leg.label}: {leg.speed:.3g} -> {lim.slow_speed:.3g} m/s in the slow zone "
-                f"(below z = {zs:.3f} m)",
-                label=leg.label,
-            )
-            return slow
-        cross = _along(here, leg.pose, (edge - z0) / (z1 - z0))
-        self._say(
-            f"{leg.label}: {lim.slow_speed:.3g} m/s below z = {zs:.3f} m (the slow zone)",
-            label=leg.label,
-        )
-        if z1 < z0:  # down: fast to the zone, slow inside it
-            first, second = replace(leg, pose=cross), slow
-        else:  # up: slow out of the zone, then fast
-            first, second = replace(slow, pose=cross), leg
-        self.legs.insert(self.index + 1, second)
-        return first
-
-    def _start(self, leg: Leg) -> bool:
-        now = self.clock.now()
-        self.started_at = now
-        leg = self.within(leg)
-        self.legs[self.index] = leg
-        if leg.pose is None and leg.joints is None:
-            if leg.action is not None:
-                leg.action()
-            self.cmd = -1
-            self.deadline = now + leg.timeout
-            return True
-        if leg.joints is not None:
-            self.cmd = self.arm.move_joints(np.asarray(leg.joints, float), leg.speed, leg.accel)
-            expected = 10.0
-        else:
-            if not self.arm.reachable(leg.pose):
-                if leg.optional:
-                    return self._skip()
-                self.error = (
-                    f"{leg.label}: pose {np.round(leg.pose.xyz, 3).tolist()} is unreachable"
-                )
-                return False
-            start = self.arm.tcp_pose()
-            self._leg_start = start if leg.guard is not None else None
-            here = start.xyz
-            dist = float(np.linalg.norm(leg.pose.xyz - here))
-            here_q = start.q
-            turn = 2.0 * math.acos(min(1.0, abs(float(np.dot(here_q, leg.pose.q)))))
-            dist = max(dist, 0.1 * turn)  # rotations count as 0.1 m per radian
-            expected = dist / max(leg.speed, 1e-6) + 2.0 * leg.speed / max(leg.accel, 1e-6)
-            self.cmd = self.arm.move_linear(leg.pose, leg.speed, leg.accel)
-        self.deadline = now + self.timeout_factor * expected + 10.0
-        return True
-
-    def _guarded_end(self, leg: Leg, end: Pose, touched: bool) -> None:
-        start, self._leg_start = self._leg_start, None
-        if self.on_guarded is not None and start is not None and leg.guard is not None:
-            self.on_guarded(leg, start, end, touched)
-
-    def _skip(self) -> bool:
-        self.index += 1
-        self.cmd = None
-        if self.current is None:
-            return True
-        return self._start(self.current)
-
-    def _next(self) -> LegOutcome:
-        self.index += 1
-        self.cmd = None
-        if self.current is None:
-            return LegOutcome.DONE
-        if not self._start(self.current):
-            return LegOutcome.ERROR
-        return LegOutcome.RUNNING
-
-    def poll(self) -> LegOutcome:
-        """Advance the state machine by one tick; see the class docstring for the results."""
-        if self.error is not None:
-            return LegOutcome.ERROR
-        if self.stopping:
-            if self.arm.motion().moving and self.clock.now() < self.deadline:
-                return LegOutcome.RUNNING
-            return LegOutcome.GUARDED
-        leg = self.current
-        if leg is None:
-            return LegOutcome.DONE
-        if self.cmd is None:
-            if not self._start(leg):
-                return LegOutcome.ERROR
-            return LegOutcome.RUNNING
-        if leg.pose is None and leg.joints is None:
-            waited = self.clock.now() - self.started_at
-            if waited >= leg.dwell and (leg.until is None or leg.until()):
-                return self._next()
-            if self.clock.now() > self.deadline:
-                self.error = f"{leg.label}: did not finish in {leg.timeout:g} s"
-                return LegOutcome.ERROR
-            return LegOutcome.RUNNING
-        if leg.guard is not None and leg.guard():
-            self.guard_pose = self.arm.tcp_pose()
-            self.guard_leg = leg
-            self._guarded_end(leg, self.guard_pose, True)
-            self.arm.stop()
-            self.stopping = True
-            self.deadline = self.clock.now() + 5.0
-            return LegOutcome.RUNNING
-        m = self.arm.motion()
-        if m.error and m.command_id == self.cmd:
-            self._guarded_end(leg, self.arm.tcp_pose(), False)
-            if leg.optional:
-                return self._next()
-            self.error = f"{leg.label}: {m.error}"
-            return LegOutcome.ERROR
-        if m.command_id == self.cmd and not m.moving:
-            self._guarded_end(leg, self.arm.tcp_pose(), False)
-            return self._next()
-        if self.clock.now() > self.deadline:
-            self.arm.stop()
-            self.error = f"{leg.label}: motion did not finish in time"
-            return LegOutcome.ERROR
-        return LegOutcome.RUNNING
-
-    def cancel(self) -> None:
-        """Stop the arm if a leg is in progress (a behaviour's terminate on preemption)."""
-        leg = self.current
-        if (
-            self.cmd is not None
-            and leg is not None
-            and (leg.pose is not None or leg.joints is not None)
-        ):
-            self.arm.stop()
-        self.cmd = None
 
 
 class DrivesArm(BlindBehaviour):

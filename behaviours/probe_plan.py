@@ -9,6 +9,7 @@ behaviours share during one localization (docs/plus.md).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from enum import Enum
 
@@ -16,6 +17,7 @@ import numpy as np
 
 from behaviours import geometry as geo
 from behaviours import shape_fit as sf
+from behaviours.free_space import FreeSpace
 
 __all__ = [
     "ProbeKind",
@@ -23,6 +25,7 @@ __all__ = [
     "QueuedLine",
     "ProbeSession",
     "search_lines",
+    "converging_lines",
     "round_lines",
     "first_estimate",
     "contact_record",
@@ -99,7 +102,7 @@ def search_lines(
     spacing: float,
     half_width: float,
     start_margin: float,
-    free: sf.FreeSpace,
+    free: FreeSpace,
 ) -> tuple[list[QueuedLine], list[str]]:
     """Search lines across ``rect`` towards the base, centre line first; notes on skipped ones.
 
@@ -130,6 +133,26 @@ def search_lines(
     return lines, notes
 
 
+def converging_lines(
+    center: Sequence[float],
+    directions_deg: Sequence[float],
+    *,
+    standoff: float = 0.14,
+    overrun: float = 0.06,
+) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Probe lines converging on ``center``: (start, end) TCP positions for each direction.
+
+    Direction ``a`` (deg) is the way the probe moves; it starts ``standoff``
+    before the centre and may run ``overrun`` past it.
+    """
+    c = np.asarray(center, dtype=float)[:2]
+    out = []
+    for a in directions_deg:
+        d = np.array([math.cos(math.radians(a)), math.sin(math.radians(a))])
+        out.append((c - d * standoff, c + d * overrun))
+    return out
+
+
 def round_lines(
     center: np.ndarray,
     base: float,
@@ -142,7 +165,7 @@ def round_lines(
     dirs = [math.degrees(base) + o for o in offsets_deg]
     return [
         QueuedLine(s, e, kind)
-        for s, e in sf.probe_plan(center, dirs, standoff=standoff, overrun=overrun)
+        for s, e in converging_lines(center, dirs, standoff=standoff, overrun=overrun)
     ]
 
 

@@ -147,7 +147,7 @@ class RankGrasps(BlindBehaviour):
                 f"no lateral grasp fits the fitted {shape.kind} "
                 f"({shape.length * 100:.1f} x {shape.width * 100:.1f} cm) in the gripper"
             )
-        top = any(c.kind is sf.GraspKind.TOP for c in cands)
+        top = any(c.kind is gp.GraspKind.TOP for c in cands)
         self.write("grasp", gp.GraspSession(shape, z, r, cands, top_added=top))
         self.feedback_message = f"{len(cands)} candidates"
         return Status.SUCCESS
@@ -189,7 +189,7 @@ class NextGrasp(DrivesArm):
             self.feedback_message = "holding the object"
             return Status.FAILURE
         same = s.same_again and s.ref_try + 1 < len(gp.REF_TURNS_DEG) and s.poses is not None
-        same = same and s.candidate.kind is sf.GraspKind.LATERAL
+        same = same and s.candidate.kind is gp.GraspKind.LATERAL
         s.same_again = False
         s.touched = False
         poses = None
@@ -203,7 +203,7 @@ class NextGrasp(DrivesArm):
                 self.feedback_message = "no candidate left"
                 return Status.FAILURE
             c = s.cands[s.index]
-            poses = self._top(s, c) if c.kind is sf.GraspKind.TOP else self._lateral(s, c)
+            poses = self._top(s, c) if c.kind is gp.GraspKind.TOP else self._lateral(s, c)
             if poses is None:
                 s.skipped += 1
         s.poses = poses
@@ -222,7 +222,7 @@ class NextGrasp(DrivesArm):
     def _pose(self, xy: np.ndarray, z: float, q: tuple[float, ...]) -> Pose:
         return self.clear_of_table(Pose((float(xy[0]), float(xy[1]), float(z)), q), "grasp pose")
 
-    def _lateral(self, s: gp.GraspSession, c: sf.GraspCandidate) -> gp.GraspPoses | None:
+    def _lateral(self, s: gp.GraspSession, c: gp.GraspCandidate) -> gp.GraspPoses | None:
         """A lateral grasp's poses; None when the arm cannot reach them."""
         arm = self.rig.arm
         d = np.asarray(c.approach, dtype=float)
@@ -245,7 +245,7 @@ class NextGrasp(DrivesArm):
         over = high.with_position((pre[0], pre[1], top))
         return gp.GraspPoses(c, over, pre_low, grasp, (float(pre[0]), float(pre[1])), top, q_ref)
 
-    def _top(self, s: gp.GraspSession, c: sf.GraspCandidate) -> gp.GraspPoses | None:
+    def _top(self, s: gp.GraspSession, c: gp.GraspCandidate) -> gp.GraspPoses | None:
         """A grasp from above: tool down over the target, jaws across; None if unreachable."""
         arm = self.rig.arm
         here = arm.tcp_pose()
@@ -451,7 +451,7 @@ class MoveOverGrasp(_AttemptStep):
         s = self.session
         c = s.candidate
         if r is LegOutcome.DONE:
-            if c.kind is sf.GraspKind.TOP or wrist_up(self.rig.arm.joint_positions()):
+            if c.kind is gp.GraspKind.TOP or wrist_up(self.rig.arm.joint_positions()):
                 return Status.SUCCESS
             s.same_again = True
             return _declined(self, f"grasp candidate {c.label}: wrist below the tool")
@@ -493,7 +493,7 @@ class CloseOnObject(_AttemptStep):
         zero: list[Leg] = []
         guard = None
         ft = getattr(self.rig, "ft", None)
-        if poses.candidate.kind is sf.GraspKind.TOP and ft is not None:
+        if poses.candidate.kind is gp.GraspKind.TOP and ft is not None:
             zero = [action_leg(None, "settle", dwell=0.1), action_leg(ft.zero, "zero F/T")]
 
             def guard() -> bool:
@@ -575,7 +575,7 @@ class BackOut(_AttemptStep):
         here = self.rig.arm.tcp_pose()
         d = np.asarray(poses.candidate.approach, dtype=float)
         back, lift = here.xyz[:2] - d * s.ranking.approach_distance, 0.0
-        if poses.candidate.kind is sf.GraspKind.TOP:
+        if poses.candidate.kind is gp.GraspKind.TOP:
             back, lift = here.xyz[:2], 0.1  # straight up, off the object
         out = here.with_position((back[0], back[1], here.xyz[2] + lift))
         return [
@@ -653,7 +653,7 @@ class CheckJawWidth(BlindBehaviour):
             expected_width=c.across,
         )
         self.feedback_message = v.why
-        if c.kind is sf.GraspKind.TOP:
+        if c.kind is gp.GraspKind.TOP:
             return Status.FAILURE  # the outline's length is not in question
         if v.empty:
             if not s.top_added:

@@ -23,6 +23,7 @@ import numpy as np
 
 from behaviours import geometry as geo
 from behaviours import shape_fit as sf
+from behaviours.free_space import FreeSpace
 from behaviours.motion import (
     _doc,
 )
@@ -52,7 +53,7 @@ class PlusMemory:
     ``failed``: places where localization or grasping failed, with counts.
     """
 
-    free: sf.FreeSpace = field(default_factory=sf.FreeSpace)
+    free: FreeSpace = field(default_factory=FreeSpace)
     contacts: list[dict[str, Any]] = field(default_factory=list)
     binned: list[dict[str, Any]] = field(default_factory=list)
     failed: list[dict[str, Any]] = field(default_factory=list)

@@ -15,16 +15,8 @@ exact constraints on a convex object, and :func:`fit_shape` finds the
 rectangle (centre, yaw, length, width) or circle (centre, radius) that
 explains them best.
 
-Also here:
-
-* :class:`FreeSpace` -- table regions known to be empty (descents that found
-  nothing, probes that ran through, objects already binned), so later scans
-  skip them;
-* :func:`grasp_candidates` -- lateral grasps along the fitted shape's principal
-  axes, ranked by how well the 15 cm gripper fits across the object, how
-  radial the approach is (UR wrist) and how much clearance the fingers get;
-* :func:`probe_plan` -- the probe lines that converge on a centre guess from
-  several directions.
+The known free space is :mod:`behaviours.free_space`, the grasps on a fitted
+outline :mod:`behaviours.grasp_plan`, the probe lines :mod:`behaviours.probe_plan`.
 
 Conventions as in :mod:`behaviours.geometry`: table-plane (x, y) in metres,
 angles in radians counter-clockwise from +x.
@@ -35,35 +27,31 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
-from enum import Enum
 
 import numpy as np
 
 __all__ = [
     "ProbeRecord",
+    "unit_direction",
+    "perp",
     "Shape",
     "FitResult",
     "FittedOutline",
     "as_outline",
     "shape_from_json",
-    "FreeSpace",
-    "GraspCandidate",
-    "GraspKind",
     "rect_polygon",
     "clip_band",
     "predict_stop",
     "fit_shape",
     "fit_circle",
     "fit_rectangle",
-    "grasp_candidates",
-    "probe_plan",
-    "polygon_contains",
 ]
 
 _MISS = math.inf
 
 
-def _u(v: Sequence[float] | np.ndarray) -> np.ndarray:
+def unit_direction(v: Sequence[float] | np.ndarray) -> np.ndarray:
+    """A table-plane direction as a unit (x, y) vector; a zero vector is refused."""
     a = np.asarray(v, dtype=float).reshape(-1)[:2]
     n = float(np.linalg.norm(a))
     if n < 1e-12:
@@ -71,8 +59,12 @@ def _u(v: Sequence[float] | np.ndarray) -> np.ndarray:
     return a / n
 
 
-def _perp(d: np.ndarray) -> np.ndarray:
+def perp(d: np.ndarray) -> np.ndarray:
+    """``d`` turned by 90 degrees counter-clockwise."""
     return np.array([-d[1], d[0]])
+
+
+_u, _perp = unit_direction, perp
 
 
 # --------------------------------------------------------------------------- records and shapes
@@ -623,239 +615,3 @@ def fit_shape(
     if circ.rms + prefer_circle_by < rect.rms or (square and circ.rms <= rect.rms + 0.0015):
         return replace(circ, rival_rms=rect.rms, rival=rect.shape)
     return replace(rect, rival_rms=circ.rms, rival=circ.shape)
-
-
-# --------------------------------------------------------------------------- free space
-
-
-def polygon_contains(poly: np.ndarray, p: Sequence[float], tol: float = 1e-9) -> bool:
-    """Whether a point lies in a convex polygon (either orientation)."""
-    P = np.asarray(poly, dtype=float)
-    q = np.asarray(p, dtype=float)[:2]
-    sign = 0.0
-    for i in range(len(P)):
-        a, b = P[i], P[(i + 1) % len(P)]
-        cr = (b[0] - a[0]) * (q[1] - a[1]) - (b[1] - a[1]) * (q[0] - a[0])
-        if abs(cr) <= tol:
-            continue
-        if sign == 0.0:
-            sign = math.copysign(1.0, cr)
-        elif math.copysign(1.0, cr) != sign:
-            return False
-    return True
-
-
-class FreeSpace:
-    """Table regions known to hold no object (a union of convex polygons), with a resolution.
-
-    Carved by descents that found nothing (the pads' footprints at the bottom
-    of the descent: nothing taller than the safety height there), by probes
-    that ran through (their swept band) and by objects already binned (their
-    fitted outline). :meth:`covers` answers whether a whole region is known
-    free, sampling it every ``resolution`` metres.
-    """
-
-    def __init__(self, resolution: float = 0.02) -> None:
-        self.polygons: list[np.ndarray] = []
-        self.resolution = float(resolution)
-
-    def carve(self, polygon: Sequence[Sequence[float]] | np.ndarray) -> None:
-        """Mark a convex polygon as free."""
-        P = np.asarray(polygon, dtype=float).reshape(-1, 2)
-        if len(P) >= 3:
-            self.polygons.append(P)
-
-    def carve_band(
-        self, start: Sequence[float], end: Sequence[float], half_w: float, half_d: float = 0.0
-    ) -> None:
-        """Mark the band a probe swept from ``start`` to ``end`` (TCP positions) as free."""
-        s, e = np.asarray(start, float)[:2], np.asarray(end, float)[:2]
-        if float(np.linalg.norm(e - s)) < 1e-9:
-            return
-        d = _u(e - s)
-        n = _perp(d)
-        a, b = s - d * half_d, e + d * half_d
-        self.carve([a - n * half_w, b - n * half_w, b + n * half_w, a + n * half_w])
-
-    def contains(self, p: Sequence[float]) -> bool:
-        """Whether a point is known free."""
-        return any(polygon_contains(P, p) for P in self.polygons)
-
-    def covers(self, polygon: Sequence[Sequence[float]] | np.ndarray) -> bool:
-        """Whether every sample of a convex polygon (grid at the resolution) is known free."""
-        P = np.asarray(polygon, dtype=float).reshape(-1, 2)
-        lo, hi = P.min(axis=0), P.max(axis=0)
-        xs = np.arange(lo[0], hi[0] + 1e-9, self.resolution)
-        ys = np.arange(lo[1], hi[1] + 1e-9, self.resolution)
-        for x in np.r_[xs, hi[0]]:
-            for y in np.r_[ys, hi[1]]:
-                if polygon_contains(P, (x, y)) and not self.contains((x, y)):
-                    return False
-        return True
-
-    def to_json(self) -> list[list[list[float]]]:
-        """The polygons as nested lists."""
-        return [P.round(4).tolist() for P in self.polygons]
-
-
-# --------------------------------------------------------------------------- grasps
-
-
-class GraspKind(Enum):
-    """How the jaws come to the object: from its side (lateral) or from above (top)."""
-
-    LATERAL = "lateral"
-    TOP = "top"
-
-
-@dataclass(frozen=True)
-class GraspCandidate:
-    """A grasp: approach direction, TCP (fingertip) target, expected closed width.
-
-    ``across`` is the object's width between the jaws (the fit's), ``clearance``
-    the room each finger has when the jaws are open, ``score`` the ranking
-    value (higher first), ``label`` says which axis and variant it is (for
-    people), ``kind`` whether it is a lateral or a top grasp (for code).
-    """
-
-    approach: tuple[float, float]
-    target: tuple[float, float]
-    across: float
-    clearance: float
-    score: float
-    label: str = ""
-    center: tuple[float, float] = (0.0, 0.0)
-    depth: float = 0.0
-    kind: GraspKind = GraspKind.LATERAL
-
-
-def grasp_candidates(
-    shape: Shape,
-    *,
-    max_opening: float = 0.15,
-    finger_length: float = 0.08,
-    min_clearance: float = 0.01,
-    base_xy: Sequence[float] = (0.0, 0.0),
-    max_off_radial_deg: float = 180.0,
-    preferred_turn_deg: float = 45.0,
-    reach_weight: float = 0.3,
-    side_offsets: Sequence[float] = (0.0, 0.015, -0.015),
-    yaw_offsets_deg: Sequence[float] = (0.0, 12.0, -12.0),
-    circle_dirs_deg: Sequence[float] = (0.0, 25.0, -25.0, 50.0, -50.0),
-) -> list[GraspCandidate]:
-    """Lateral grasps ranked by gripper fit, for a fitted shape.
-
-    Rectangles: approaches along both principal axes (both senses), so the
-    jaws close across the other axis; a candidate whose width across leaves
-    less than ``min_clearance`` per finger is dropped. Circles: the radial
-    approach (from the base outwards) and turns of it. Each base candidate's
-    score adds the finger clearance (capped at 3 cm, normalised) and a reach
-    term (below); approaches more than ``max_off_radial_deg`` off the radial
-    direction are dropped. Variants (sideways shifts, small
-    turns) follow all base candidates, best first. The target puts the
-    object's centre ``depth`` behind the fingertips, so it sits between the
-    fingers without reaching the finger bridges ``finger_length`` behind the
-    tips (an object longer than that along the approach sticks out past them).
-
-    The reach term prefers approaches turned ``preferred_turn_deg`` counter-clockwise
-    from the radial direction: a UR arm reaching over the table with a
-    horizontal tool cannot point it straight away from its base near the base's
-    axis (the shoulder offset), and from its tool-down posture it reaches
-    approaches turned to its left with the wrist above the tool (measured in
-    the simulator, docs/plus.md).
-    """
-    c = shape.c
-    radial = c - np.asarray(base_xy, dtype=float)[:2]
-    nr = float(np.linalg.norm(radial))
-    radial = radial / nr if nr > 1e-9 else np.array([0.0, 1.0])
-    bases: list[tuple[np.ndarray, float, str]] = []
-    if shape.kind == "circle":
-        yaw0 = math.atan2(radial[1], radial[0])
-        for dd in circle_dirs_deg:
-            a = yaw0 + math.radians(dd)
-            bases.append((np.array([math.cos(a), math.sin(a)]), shape.length, f"radial{dd:+.0f}"))
-    else:
-        e1 = shape.axis
-        e2 = _perp(e1)
-        for d, across, lab in ((e1, shape.width, "long"), (e2, shape.length, "short")):
-            for sgn in (1.0, -1.0):
-                bases.append((sgn * d, across, f"along-{lab}{'+' if sgn > 0 else '-'}"))
-    scored = []
-    for d, across, lab in bases:
-        clearance = (max_opening - across) / 2.0
-        if clearance < min_clearance:
-            continue
-        cosr = float(d @ radial)
-        off = math.degrees(math.acos(max(-1.0, min(1.0, cosr))))
-        if off > max_off_radial_deg:
-            continue
-        t = math.radians(preferred_turn_deg)
-        pref = np.array(
-            [
-                math.cos(t) * radial[0] - math.sin(t) * radial[1],
-                math.sin(t) * radial[0] + math.cos(t) * radial[1],
-            ]
-        )
-        score = min(clearance, 0.03) / 0.03 + reach_weight * float(d @ pref)
-        scored.append((score, d, across, clearance, lab))
-    scored.sort(key=lambda t: -t[0])
-    out: list[GraspCandidate] = []
-    variants = [(s, y) for y in yaw_offsets_deg for s in side_offsets]
-    variants.sort(key=lambda v: (abs(v[1]) > 0, abs(v[0]) > 0))
-    for k, (s_off, y_off) in enumerate(variants):
-        for score, d0, _across, _clearance, lab in scored:
-            a = math.radians(y_off)
-            d = np.array(
-                [
-                    math.cos(a) * d0[0] - math.sin(a) * d0[1],
-                    math.sin(a) * d0[0] + math.cos(a) * d0[1],
-                ]
-            )
-            half_along = shape.extent_along(d)
-            half_across = shape.extent_along(_perp(d))
-            across_v = 2 * half_across
-            clear_v = (max_opening - across_v) / 2.0
-            if clear_v < min_clearance:
-                continue
-            # The object's centre sits ``depth`` behind the fingertips: far enough in to
-            # be held across its widest section, never so deep that its far side reaches
-            # the finger bridges near the palm (it may stick out past the tips instead).
-            depth = max(min(half_along + 0.005, finger_length - half_along - 0.005), 0.02)
-            center = c + _perp(d) * s_off
-            target = center + d * depth
-            out.append(
-                GraspCandidate(
-                    (float(d[0]), float(d[1])),
-                    (float(target[0]), float(target[1])),
-                    float(across_v),
-                    float(clear_v),
-                    float(score - 0.1 * k),
-                    lab + ("" if k == 0 else f" side{s_off:+.3f} yaw{y_off:+.0f}"),
-                    (float(center[0]), float(center[1])),
-                    depth,
-                )
-            )
-    return out
-
-
-# --------------------------------------------------------------------------- probe planning
-
-
-def probe_plan(
-    center: Sequence[float],
-    directions_deg: Sequence[float],
-    *,
-    standoff: float = 0.14,
-    overrun: float = 0.06,
-) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Probe lines converging on ``center``: (start, end) TCP positions for each direction.
-
-    Direction ``a`` (deg) is the way the probe moves; it starts ``standoff``
-    before the centre and may run ``overrun`` past it.
-    """
-    c = np.asarray(center, dtype=float)[:2]
-    out = []
-    for a in directions_deg:
-        d = np.array([math.cos(math.radians(a)), math.sin(math.radians(a))])
-        out.append((c - d * standoff, c + d * overrun))
-    return out

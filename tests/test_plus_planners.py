@@ -12,6 +12,7 @@ from behaviours import basket
 from behaviours import grasp_plan as gp
 from behaviours import probe_plan as pp
 from behaviours import shape_fit as sf
+from behaviours.free_space import FreeSpace
 from behaviours.geometry import Rect
 from hardware.interfaces import Workspace
 
@@ -28,7 +29,7 @@ def _record(shape: sf.Shape, start, direction) -> sf.ProbeRecord:
 
 def test_search_lines_cover_the_footprint_centre_first_and_skip_known_free_strips() -> None:
     rect = Rect(-0.15, 0.15, 0.5, 0.7)
-    free = sf.FreeSpace()
+    free = FreeSpace()
     lines, notes = pp.search_lines(rect, 0.25, 0.105, 0.03, 0.14, free)
     xs = [float(line.start[0]) for line in lines]
     assert (
@@ -99,7 +100,7 @@ RANKING = gp.Ranking(max_opening=0.15)
 def test_a_long_rectangle_is_grasped_from_above_first_jaws_across_its_width() -> None:
     lying = sf.Shape("rect", (0.0, 0.6), 0.0, 0.19, 0.06)
     tops = gp.top_candidates(lying, RANKING)
-    assert len(tops) == 5 and all(c.kind is sf.GraspKind.TOP for c in tops)
+    assert len(tops) == 5 and all(c.kind is gp.GraspKind.TOP for c in tops)
     assert abs(tops[0].approach[0]) == pytest.approx(0.0, abs=1e-9)  # jaws across the length axis x
     standing = sf.Shape("rect", (0.0, 0.6), 0.0, 0.08, 0.06)
     assert gp.top_candidates(standing, RANKING) == []
@@ -108,15 +109,15 @@ def test_a_long_rectangle_is_grasped_from_above_first_jaws_across_its_width() ->
 
 def test_an_approach_through_the_basket_ranks_last() -> None:
     ws = Workspace()
-    to_basket = sf.GraspCandidate((-1.0, 0.0), (0.3, 0.35), 0.06, 0.04, 1.0, "towards basket")
-    away = sf.GraspCandidate((1.0, 0.0), (0.3, 0.35), 0.06, 0.04, 0.5, "away")
-    ranked = gp.rank_by_free_space([to_basket, away], RANKING, sf.FreeSpace(), ws)
+    to_basket = gp.GraspCandidate((-1.0, 0.0), (0.3, 0.35), 0.06, 0.04, 1.0, "towards basket")
+    away = gp.GraspCandidate((1.0, 0.0), (0.3, 0.35), 0.06, 0.04, 0.5, "away")
+    ranked = gp.rank_by_free_space([to_basket, away], RANKING, FreeSpace(), ws)
     assert [c.label for c in ranked] == ["away", "towards basket"]
 
 
 def test_jaw_verdict_lifts_a_fit_and_names_each_misfit() -> None:
     shape = sf.Shape("rect", (0.0, 0.6), 0.0, 0.10, 0.06)
-    cand = sf.GraspCandidate((1.0, 0.0), (0.0, 0.6), 0.06, 0.045, 1.0, "along-long")
+    cand = gp.GraspCandidate((1.0, 0.0), (0.0, 0.6), 0.06, 0.045, 1.0, "along-long")
     kw = dict(max_opening=0.15, width_ratio=0.55, max_width_excess=0.03, other_side_tol=0.015)
     assert gp.jaw_verdict(cand, shape, 0.058, True, **kw).lift
     assert gp.jaw_verdict(cand, shape, 0.099, True, **kw).lift  # closed on the other side
@@ -146,7 +147,7 @@ def test_outline_corrections_from_the_jaws() -> None:
 
 def test_replanned_keeps_the_tried_candidates_and_adds_the_new_outlines() -> None:
     shape = sf.Shape("rect", (0.0, 0.6), 0.0, 0.10, 0.06)
-    cands = sf.grasp_candidates(shape, max_opening=0.15, min_clearance=0.012)
+    cands = gp.grasp_candidates(shape, max_opening=0.15, min_clearance=0.012)
     s = gp.GraspSession(shape, 0.09, RANKING, cands, index=1)
     new = gp.replanned(s, sf.Shape("rect", (0.0, 0.6), 0.3, 0.10, 0.06), None, None)
     assert new[:2] == cands[:2]

@@ -5,7 +5,10 @@ import math
 import numpy as np
 import pytest
 
+from behaviours import grasp_plan as gp
 from behaviours import shape_fit as sf
+from behaviours.free_space import FreeSpace
+from behaviours.probe_plan import converging_lines
 
 
 def _probe(shape, start, end, half=0.03, noise=0.0, rng=None):
@@ -21,7 +24,7 @@ def _probe(shape, start, end, half=0.03, noise=0.0, rng=None):
 
 
 def _probes(shape, guess, dirs=(0, 45, 90, 135, 180, 225, 270, 315), **kw):
-    return [_probe(shape, s, e, **kw) for s, e in sf.probe_plan(guess, dirs, standoff=0.15)]
+    return [_probe(shape, s, e, **kw) for s, e in converging_lines(guess, dirs, standoff=0.15)]
 
 
 def _yaw_err(a, b):
@@ -99,7 +102,7 @@ def test_miss_probes_constrain_the_fit():
 
 
 def test_free_space_carve_and_cover():
-    fs = sf.FreeSpace(resolution=0.01)
+    fs = FreeSpace(resolution=0.01)
     fs.carve(sf.rect_polygon((0.0, 0.5), 0.0, 0.2, 0.2))
     fs.carve_band((0.1, 0.4), (0.3, 0.4), 0.03)
     assert fs.contains((0.05, 0.55))
@@ -111,7 +114,7 @@ def test_free_space_carve_and_cover():
 
 def test_grasp_candidates_close_across_the_narrow_side_and_stay_radial():
     bleach = sf.Shape("rect", (0.0, 0.6), 0.0, 0.102, 0.05)  # long axis along x
-    cands = sf.grasp_candidates(bleach, max_off_radial_deg=75.0)
+    cands = gp.grasp_candidates(bleach, max_off_radial_deg=75.0)
     best = cands[0]
     # Approach along +y (radial from the base at the origin) closes across x (the 10.2 cm side)
     # or along x closes across the 5 cm side; the narrow side wins unless tangential.
@@ -123,7 +126,7 @@ def test_grasp_candidates_close_across_the_narrow_side_and_stay_radial():
         assert c.clearance >= 0.01
     # Rotated 45 degrees: the best approach is along one of the faces' normals.
     block = sf.Shape("rect", (0.0, 0.6), math.radians(45), 0.085, 0.085)
-    b = sf.grasp_candidates(block, max_off_radial_deg=75.0)[0]
+    b = gp.grasp_candidates(block, max_off_radial_deg=75.0)[0]
     assert b.across == pytest.approx(0.085, abs=1e-6)
     ang = math.degrees(math.atan2(b.approach[1], b.approach[0]))
     assert min(abs(ang - 45), abs(ang - 135)) < 1e-6
@@ -131,16 +134,16 @@ def test_grasp_candidates_close_across_the_narrow_side_and_stay_radial():
 
 def test_grasp_candidates_drop_what_does_not_fit():
     wide = sf.Shape("rect", (0.0, 0.6), 0.0, 0.20, 0.145)
-    assert sf.grasp_candidates(wide) == []
+    assert gp.grasp_candidates(wide) == []
 
 
 def test_circle_candidates_start_radial_without_the_reach_term():
     can = sf.Shape("circle", (0.3, 0.6), 0.0, 0.102, 0.102)
-    c = sf.grasp_candidates(can, reach_weight=0.0)[0]
+    c = gp.grasp_candidates(can, reach_weight=0.0)[0]
     r = np.array([0.3, 0.6]) / np.linalg.norm([0.3, 0.6])
     assert np.asarray(c.approach) @ r == pytest.approx(1.0)
     # With it, the approach turned left of radial ranks first.
-    c2 = sf.grasp_candidates(can)[0]
+    c2 = gp.grasp_candidates(can)[0]
     a = np.asarray(c2.approach)
     assert float(r[0] * a[1] - r[1] * a[0]) > 0
     # The object's centre sits behind the fingertips, its far side short of the bridges.
