@@ -17,7 +17,8 @@ import pytest
 from matplotlib.image import imread
 
 from bt_blind.errors import UsageError
-from bt_blind.experiments.report import _pair_matrix, plot_position_grid, wilson, write_report
+from bt_blind.experiments.figures import _pair_matrix, plot_position_grid
+from bt_blind.experiments.report import wilson, write_report
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "experiments_results.jsonl"
 
