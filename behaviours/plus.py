@@ -32,6 +32,7 @@ shared by these behaviours; it is created fresh for each run.
 
 from __future__ import annotations
 
+from behaviours.grasp_checks import BEHAVIOURS as _GRASP_CHECKS
 from behaviours.grasp_plan import GraspSession
 from behaviours.probe_plan import ProbeKind, ProbeSession
 from behaviours.probe_shape import BEHAVIOURS as _PROBE_STEPS
@@ -64,4 +65,4 @@ __all__ = [
     "BEHAVIOURS",
 ]
 
-BEHAVIOURS = [DescendRecorded, *_PROBE_STEPS, *_GRASP_STEPS, RecordOutcome]
+BEHAVIOURS = [DescendRecorded, *_PROBE_STEPS, *_GRASP_STEPS, *_GRASP_CHECKS, RecordOutcome]

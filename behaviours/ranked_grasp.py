@@ -1,4 +1,4 @@
-"""Ranked lateral and top grasps on a fitted outline, as steps of a tree.
+"""Ranked lateral and top grasps on a fitted outline, as steps of a tree: the moves.
 
 ``trees/grasp_plus.yaml`` composes them (docs/plus.md): :class:`RankGrasps`
 ranks the candidates (:mod:`behaviours.grasp_plan`) into a
@@ -8,7 +8,8 @@ ranks the candidates (:mod:`behaviours.grasp_plan`) into a
 the closed width with the fitted one (a check before lifting, and a
 measurement that corrects the outline), :class:`LiftObject` and
 :class:`CheckHeld` confirm the object comes along, and :class:`BackOut`
-recovers from a failed attempt. :class:`GraspResult` ends the grasp.
+recovers from a failed attempt. :class:`GraspResult` ends the grasp. The ranking and the
+checks are in :mod:`behaviours.grasp_checks`.
 """
 
 from __future__ import annotations
@@ -20,8 +21,6 @@ import numpy as np
 
 from behaviours import geometry as geo
 from behaviours import grasp_plan as gp
-from behaviours import shape_fit as sf
-from behaviours.grasp import holds_object
 from behaviours.motion import (
     TRANSIT_ACCEL,
     DrivesArm,
@@ -38,23 +37,19 @@ from hardware.interfaces import Pose, rotation_matrix
 
 __all__ = [
     "SESSION_PORT",
-    "RankGraspsParams",
-    "RankGrasps",
+    "session_of",
+    "no_session",
+    "declined",
     "NextGraspParams",
     "NextGrasp",
     "MoveOverGraspParams",
     "MoveOverGrasp",
     "CloseOnObjectParams",
     "CloseOnObject",
-    "CheckJawWidthParams",
-    "CheckJawWidth",
     "LiftObjectParams",
     "LiftObject",
-    "CheckHeldParams",
-    "CheckHeld",
     "BackOutParams",
     "BackOut",
-    "GraspResult",
     "BEHAVIOURS",
 ]
 
@@ -65,92 +60,22 @@ SESSION_PORT = Port(
 )
 
 
-def _session(b: BlindBehaviour) -> gp.GraspSession | None:
+def session_of(b: BlindBehaviour) -> gp.GraspSession | None:
+    """The grasp session on the behaviour's ``grasp`` port (None if there is none)."""
     s = b.read("grasp", None)
     return s if isinstance(s, gp.GraspSession) else None
 
 
-def _declined(b: BlindBehaviour, reason: str) -> Status:
+def declined(b: BlindBehaviour, reason: str) -> Status:
     """A FAILURE the tree recovers from (the next candidate): said in an ``info`` event."""
     b.feedback_message = reason
     b.emit("info", reason)
     return Status.FAILURE
 
 
-def _no_session(b: BlindBehaviour) -> Status:
+def no_session(b: BlindBehaviour) -> Status:
+    """FAILURE: the tree runs a grasp step before RankGrasps."""
     return b.fail("no grasp session (RankGrasps runs first)")
-
-
-# --------------------------------------------------------------------------- ranking
-
-
-@dataclass(frozen=True)
-class RankGraspsParams:
-    """Parameters of :class:`RankGrasps`."""
-
-    min_clearance: float = _doc(0.012, "Least room per finger around the object, jaws open (m).")
-    approach_distance: float = _doc(0.22, "Pre-grasp standoff behind the target (m).")
-    free_weight: float = _doc(
-        1.0, "Ranking bonus for an approach whose arm corridor is known free (0: off)."
-    )
-    basket_margin: float = _doc(
-        0.06, "An arm corridor this close to the basket's walls is blocked (m)."
-    )
-    lying_length: float = _doc(
-        0.13,
-        "A fitted rectangle at least this long (m) is an object lying on its side, too low "
-        "for a lateral grasp: grasped from above, jaws across its width, first (0: off).",
-    )
-
-
-class RankGrasps(BlindBehaviour):
-    """Rank the grasp candidates of the fitted outline: a new grasp session.
-
-    For a rectangle, approaches along both principal axes so the jaws close
-    across the other one (dropped when the gripper's opening leaves less than
-    ``min_clearance`` per finger), ranked by clearance, by how radial the
-    approach is and by how much of the arm's corridor is known free; then
-    small sideways shifts and turns. For a circle, the radial approach and
-    turns of it. A long rectangle lies on its side: grasps from above first.
-    FAILURE when no candidate fits the gripper.
-    """
-
-    NAME = "RankGrasps"
-    Params = RankGraspsParams
-    NEEDS = ("gripper",)
-    INPUTS = {
-        "shape": Port("FittedOutline", "The fitted outline (FitOutline's shape)."),
-        "grasp_z": Port("float", "Grasp height (m)."),
-    }
-    OUTPUTS = {"grasp": SESSION_PORT, "plus_memory": MEMORY_PORT}
-
-    def update(self) -> Status:
-        """Rank; SUCCESS with the session, FAILURE when nothing fits."""
-        p = self.params
-        try:
-            outline = sf.as_outline(self.read("shape"))
-            z = float(self.read("grasp_z"))
-        except (KeyError, TypeError, ValueError, AttributeError) as e:
-            return self.fail(f"grasp needs a fitted shape and a height ({e})")
-        r = gp.Ranking(
-            float(self.rig.gripper.max_width),
-            p.min_clearance,
-            p.approach_distance,
-            p.basket_margin,
-            p.free_weight,
-            p.lying_length,
-        )
-        cands = gp.ranked_candidates(outline, r, memory_of(self).free, self.rig.workspace)
-        shape = outline.shape
-        if not cands:
-            return self.fail(
-                f"no lateral grasp fits the fitted {shape.kind} "
-                f"({shape.length * 100:.1f} x {shape.width * 100:.1f} cm) in the gripper"
-            )
-        top = any(c.kind is gp.GraspKind.TOP for c in cands)
-        self.write("grasp", gp.GraspSession(shape, z, r, cands, top_added=top))
-        self.feedback_message = f"{len(cands)} candidates"
-        return Status.SUCCESS
 
 
 # --------------------------------------------------------------------------- the next candidate
@@ -182,9 +107,9 @@ class NextGrasp(DrivesArm):
 
     def update(self) -> Status:
         """Pick and plan; emit ``grasp_attempt``."""
-        s = _session(self)
+        s = session_of(self)
         if s is None:
-            return _no_session(self)
+            return no_session(self)
         if s.held:
             self.feedback_message = "holding the object"
             return Status.FAILURE
@@ -294,7 +219,7 @@ class _AttemptStep(DrivesArm):
     def initialise(self) -> None:
         """Plan the legs for the session's attempt."""
         self.runner: LegRunner | None = None
-        self.session = _session(self)
+        self.session = session_of(self)
         if self.session is not None and self.session.poses is not None:
             self.runner = self.run_legs(self.legs(self.session, self.session.poses))
 
@@ -316,7 +241,7 @@ class _AttemptStep(DrivesArm):
     def update(self) -> Status:
         """Poll the legs; the outcome goes to :meth:`ended`."""
         if self.session is None or self.runner is None:
-            return _no_session(self)
+            return no_session(self)
         r = self.runner.poll()
         if r is LegOutcome.RUNNING:
             return Status.RUNNING
@@ -327,7 +252,7 @@ class _AttemptStep(DrivesArm):
         if r is LegOutcome.DONE:
             return Status.SUCCESS
         c = self.session.candidate
-        return _declined(self, f"grasp candidate {c.label}: {self.runner.error or 'stopped'}")
+        return declined(self, f"grasp candidate {c.label}: {self.runner.error or 'stopped'}")
 
 
 class MoveOverGrasp(_AttemptStep):
@@ -427,7 +352,7 @@ class MoveOverGrasp(_AttemptStep):
     def update(self) -> Status:
         """Poll; on a refused line to tool-down, the joint move home instead (once)."""
         if self.session is None or self.runner is None:
-            return _no_session(self)
+            return no_session(self)
         r = self.runner.poll()
         leg = self.runner.current
         if r is LegOutcome.ERROR and leg is not None and leg.role is LegRole.HOME:
@@ -454,13 +379,13 @@ class MoveOverGrasp(_AttemptStep):
             if c.kind is gp.GraspKind.TOP or wrist_up(self.rig.arm.joint_positions()):
                 return Status.SUCCESS
             s.same_again = True
-            return _declined(self, f"grasp candidate {c.label}: wrist below the tool")
+            return declined(self, f"grasp candidate {c.label}: wrist below the tool")
         leg = self.runner.current
         if leg is not None and leg.role in (LegRole.OVER, LegRole.REFERENCE_TURN):
             s.same_again = True  # the other reference turn, then the next
         else:
             s.skipped += 1
-        return _declined(self, f"grasp candidate {c.label}: {self.runner.error or 'stopped'}")
+        return declined(self, f"grasp candidate {c.label}: {self.runner.error or 'stopped'}")
 
 
 @dataclass(frozen=True)
@@ -519,10 +444,10 @@ class CloseOnObject(_AttemptStep):
         leg = self.runner.current
         if r is LegOutcome.ERROR and leg is not None and leg.role is LegRole.PRE_GRASP_DOWN:
             s.skipped += 1
-            return _declined(self, f"grasp candidate {s.candidate.label}: {self.runner.error}")
+            return declined(self, f"grasp candidate {s.candidate.label}: {self.runner.error}")
         s.touched = True
         if r is LegOutcome.ERROR:
-            return _declined(self, f"grasp candidate {s.candidate.label}: {self.runner.error}")
+            return declined(self, f"grasp candidate {s.candidate.label}: {self.runner.error}")
         s.attempts += 1
         return Status.SUCCESS
 
@@ -588,191 +513,10 @@ class BackOut(_AttemptStep):
         return Status.SUCCESS
 
 
-# --------------------------------------------------------------------------- checks
-
-
-@dataclass(frozen=True)
-class CheckJawWidthParams:
-    """Parameters of :class:`CheckJawWidth`."""
-
-    min_width: float = _doc(0.01, "A closed width below this means the jaws are empty (m).")
-    width_ratio: float = _doc(
-        0.55, "Refuse to lift when the closed width is below this fraction of the fitted width."
-    )
-    max_width_excess: float = _doc(
-        0.03, "Refuse to lift when the closed width exceeds the fitted width by this (m)."
-    )
-    other_side_tol: float = _doc(
-        0.015, "A closed width this close to the fitted length is a face grasp too (m)."
-    )
-
-
-class CheckJawWidth(BlindBehaviour):
-    """Compare the closed jaw width with the fitted width across the jaws, before lifting.
-
-    SUCCESS when it fits (:func:`behaviours.grasp_plan.jaw_verdict`). Otherwise
-    a ``grasp_result`` event says why, the outline learns from it, and
-    FAILURE: closed on nothing (the object lies lower: grasps from above
-    next), across a diagonal (a near-square outline turns by 45 degrees), on
-    an edge (the width measured becomes the outline's).
-    """
-
-    NAME = "CheckJawWidth"
-    Params = CheckJawWidthParams
-    NEEDS = ("gripper",)
-    OUTPUTS = {"grasp": SESSION_PORT, "plus_memory": MEMORY_PORT}
-
-    def update(self) -> Status:
-        """Check; on a misfit, correct the outline and the candidates not tried yet."""
-        p = self.params
-        s = _session(self)
-        if s is None or s.poses is None:
-            return _no_session(self)
-        g = self.rig.gripper
-        c = s.poses.candidate
-        width = float(g.state().width)
-        holds = holds_object(g, p.min_width)
-        v = gp.jaw_verdict(
-            c,
-            s.shape,
-            width,
-            holds,
-            max_opening=float(g.max_width),
-            width_ratio=p.width_ratio,
-            max_width_excess=p.max_width_excess,
-            other_side_tol=p.other_side_tol,
-        )
-        if v.lift:
-            s.closed_width = width
-            return Status.SUCCESS
-        self.emit(
-            "grasp_result",
-            f"{v.why}: closed at {width * 100:.1f} cm, fitted {c.across * 100:.1f} cm",
-            success=False,
-            width=width,
-            expected_width=c.across,
-        )
-        self.feedback_message = v.why
-        if c.kind is gp.GraspKind.TOP:
-            return Status.FAILURE  # the outline's length is not in question
-        if v.empty:
-            if not s.top_added:
-                # Closed on nothing at grasp height on a fitted outline: the object
-                # lies lower than the jaws (tipped by a probe, shorter than its outline
-                # says it stands). Grasps from above come next.
-                tops = gp.top_candidates(s.shape, s.ranking, lying=True)
-                if tops:
-                    s.top_added = True
-                    s.cands[s.index + 1 : s.index + 1] = tops
-                    self.emit("info", "closed on nothing at grasp height: grasps from above next")
-            return Status.FAILURE
-        if v.diagonal:
-            turned = gp.turned_square(s.shape)
-            if turned is not None:
-                s.cands = gp.replanned(s, turned, memory_of(self).free, self.rig.workspace)
-                s.shape = turned
-                self.emit(
-                    "info",
-                    f"jaws across a diagonal: outline turned to yaw "
-                    f"{math.degrees(turned.yaw):.0f} deg",
-                    shape=turned.to_json(),
-                )
-            return Status.FAILURE
-        fixed = gp.measured_outline(s.shape, c.approach, width)
-        if fixed is not None:
-            s.cands = gp.replanned(s, fixed, None, None)
-            s.shape = fixed
-            self.emit(
-                "info",
-                f"jaw width {width * 100:.1f} cm measured: outline now "
-                f"{fixed.length * 100:.1f} x {fixed.width * 100:.1f} cm",
-                shape=fixed.to_json(),
-            )
-        return Status.FAILURE
-
-
-@dataclass(frozen=True)
-class CheckHeldParams:
-    """Parameters of :class:`CheckHeld`."""
-
-    min_width: float = _doc(0.01, "A closed width below this means the jaws are empty (m).")
-
-
-class CheckHeld(BlindBehaviour):
-    """After the lift: the gripper still detects the object (the paper's check). SUCCESS:
-    the session holds it; FAILURE: it slipped (a ``grasp_result`` event)."""
-
-    NAME = "CheckHeld"
-    Params = CheckHeldParams
-    NEEDS = ("gripper",)
-    OUTPUTS = {"grasp": SESSION_PORT}
-
-    def update(self) -> Status:
-        """Check the grasp."""
-        s = _session(self)
-        if s is None or s.poses is None:
-            return _no_session(self)
-        g = self.rig.gripper
-        width = float(g.state().width)
-        c = s.poses.candidate
-        if not holds_object(g, self.params.min_width):
-            self.emit("grasp_result", "object slipped while lifting", success=False, width=width)
-            self.feedback_message = "slipped"
-            return Status.FAILURE
-        s.held = True
-        s.closed_width = width
-        self.emit(
-            "grasp_result",
-            f"object grasped ({c.label}): jaws at {width * 100:.1f} cm, "
-            f"fitted {c.across * 100:.1f} cm",
-            success=True,
-            width=width,
-            expected_width=c.across,
-        )
-        return Status.SUCCESS
-
-
-class GraspResult(BlindBehaviour):
-    """The grasp's outcome: SUCCESS with the grasp written when the session holds the object,
-    FAILURE (with the attempts and skips) when every candidate failed."""
-
-    NAME = "GraspResult"
-    INPUTS = {"grasp": SESSION_PORT}
-    OUTPUTS = {
-        "grasp_pose": Port("Pose", "The TCP pose of the successful grasp."),
-        "grasp_attempts": Port("int", "How many times the jaws closed."),
-        "grasp_width": Port("float", "The closed jaw width of the successful grasp (m)."),
-        "grasp_depth": Port(
-            "float", "The held object's size along the grasp's approach (m), from the outline."
-        ),
-    }
-
-    def update(self) -> Status:
-        """Write the outputs; SUCCESS or FAILURE."""
-        s = _session(self)
-        if s is None:
-            return _no_session(self)
-        self.write("grasp_attempts", s.attempts)
-        if not s.held or s.poses is None:
-            return self.fail(
-                f"empty grasp after {s.attempts} ranked attempts"
-                + (f" ({s.skipped} unreachable skipped)" if s.skipped else "")
-            )
-        self.write("grasp_pose", s.poses.grasp)
-        self.write("grasp_width", s.closed_width)
-        self.write("grasp_depth", gp.depth_along(s.shape, s.poses.candidate.approach))
-        self.feedback_message = f"grasped on attempt {s.attempts}"
-        return Status.SUCCESS
-
-
 BEHAVIOURS = [
-    RankGrasps,
     NextGrasp,
     MoveOverGrasp,
     CloseOnObject,
-    CheckJawWidth,
     LiftObject,
-    CheckHeld,
     BackOut,
-    GraspResult,
 ]

@@ -379,7 +379,7 @@ class Rig(Protocol):
 
     Parts a rig does not have are ``None`` (the null rig has only a clock). The
     simulated and the real rig's ``arm`` is the safety layer
-    (:class:`hardware.safety.SafeArm`); its ``envelope`` answers the planning
+    (:class:`hardware.safe_arm.SafeArm`); its ``envelope`` answers the planning
     questions behaviours ask to stay inside the limits (``behaviours.motion.LegRunner``).
     """
 

@@ -10,7 +10,7 @@
   was opened and raises :class:`~hardware.interfaces.RigFault`), and returns
   a :class:`RealRig`.
 * ``dry_run=True``: :class:`DryRunRig`, the simulated rig (``hardware.sim``)
-  with the config's workspace, its arm behind a :class:`~hardware.safety.SafeArm`
+  with the config's workspace, its arm behind a :class:`~hardware.safe_arm.SafeArm`
   with the *real* limits, so every pose a tree commands is checked exactly as
   on the robot, before any real motion. Nothing connects to any device.
 
@@ -38,7 +38,8 @@ from hardware.body import BodyModel
 from hardware.clock import WallClock
 from hardware.interfaces import Arm, Clock, ForceTorque, Gripper, RigFault, Skin, Workspace
 from hardware.rig_config import RigConfig, load_rig_config
-from hardware.safety import Envelope, SafeArm, tool_matrix
+from hardware.safe_arm import SafeArm
+from hardware.safety import Envelope, tool_matrix
 
 __all__ = ["RealRig", "DryRunRig", "make_real_rig", "envelope_for"]
 
@@ -315,7 +316,7 @@ class DryRunRig:
 
     Trees see the config's workspace (table height, scan area, basket, home
     pose), so they command the poses the real run would; the simulated arm
-    sits behind a :class:`~hardware.safety.SafeArm` with the config's envelope
+    sits behind a :class:`~hardware.safe_arm.SafeArm` with the config's envelope
     (its limits, its tool offset and its pads), as the real arm would.
     ``info()["safety"]`` lists every refusal and safety stop.
     """

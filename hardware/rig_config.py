@@ -15,17 +15,15 @@ here are the ones documented there.
 from __future__ import annotations
 
 import difflib
-import ipaddress
 import math
-import re
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import yaml
 
 from hardware.airskin.geometry import PAD_LINKS
+from hardware.config_reader import ConfigReader, node_kind
 from hardware.errors import HardwareInputError
 from hardware.interfaces import PadGeometry, Workspace, quat_from_euler
 from hardware.safety import SafetyLimits
@@ -42,11 +40,6 @@ __all__ = [
     "parse_rig_config",
     "PAD_LINKS",
 ]
-
-
-_HOST_RE = re.compile(
-    r"^(?=.{1,253}$)[A-Za-z0-9]([A-Za-z0-9-]{0,61}[A-Za-z0-9])?(\.[A-Za-z0-9]([A-Za-z0-9-]{0,61}[A-Za-z0-9])?)*$"
-)
 
 
 @dataclass(frozen=True)
@@ -129,202 +122,6 @@ class RigConfigError(HardwareInputError):
         return "\n".join(HardwareInputError.__str__(e) for e in self.errors)
 
 
-_BAD = object()  # a value YAML could not construct (already reported)
-
-
-class _Reader:
-    """Walks the composed YAML nodes, converting values and collecting located errors."""
-
-    def __init__(self, path: str, loader: yaml.SafeLoader) -> None:
-        self.path = path
-        self.loader = loader
-        self.errors: list[HardwareInputError] = []
-        self._reported: set[int] = set()
-
-    def error(self, node: yaml.Node | None, message: str) -> None:
-        if node is None:
-            self.errors.append(HardwareInputError(message, self.path))
-            return
-        if id(node) in self._reported:
-            return  # one mistake per value: the first says it
-        self._reported.add(id(node))
-        m = node.start_mark
-        self.errors.append(HardwareInputError(message, self.path, m.line + 1, m.column + 1))
-
-    def value(self, node: yaml.Node) -> Any:
-        try:
-            return self.loader.construct_object(node, deep=True)
-        except yaml.YAMLError as exc:
-            # e.g. a !!python/... tag: safe loading refuses to build objects
-            problem = getattr(exc, "problem", None) or str(exc)
-            self.error(node, f"cannot read this value: {problem}")
-            return _BAD
-
-    def mapping(
-        self, node: yaml.Node, where: str, allowed: tuple[str, ...], required: tuple[str, ...] = ()
-    ) -> dict[str, yaml.Node] | None:
-        if not isinstance(node, yaml.MappingNode):
-            self.error(node, f"{where} must be a mapping of keys to values (got {_kind(node)})")
-            return None
-        out: dict[str, yaml.Node] = {}
-        for knode, vnode in node.value:
-            key = self.value(knode) if isinstance(knode, yaml.ScalarNode) else None
-            if not isinstance(key, str):
-                self.error(knode, f"{where}: keys must be names (got {_kind(knode)})")
-                continue
-            if key in out:
-                self.error(knode, f"{where}: key '{key}' appears twice")
-                continue
-            if key not in allowed:
-                close = difflib.get_close_matches(key, allowed, n=1)
-                hint = (
-                    f"; did you mean '{close[0]}'?"
-                    if close
-                    else f"; expected one of: {', '.join(allowed)}"
-                )
-                self.error(knode, f"{where}: unknown key '{key}'{hint}")
-                continue
-            out[key] = vnode
-        missing = [k for k in required if k not in out]
-        if missing:
-            keys = ", ".join(f"'{k}'" for k in missing)
-            self.error(
-                node, f"{where}: missing required key{'s' if len(missing) > 1 else ''} {keys}"
-            )
-        return out
-
-    def number(
-        self,
-        m: dict[str, yaml.Node],
-        key: str,
-        where: str,
-        default: float | None,
-        *,
-        lo: float | None = None,
-        hi: float | None = None,
-        positive: bool = False,
-        integer: bool = False,
-    ) -> Any:
-        node = m.get(key)
-        if node is None:
-            return default
-        v = self.value(node) if isinstance(node, yaml.ScalarNode) else None
-        ok_type = isinstance(v, int) if integer else isinstance(v, (int, float))
-        if isinstance(v, bool) or not ok_type:
-            self.error(
-                node,
-                f"{where}.{key} must be {'an integer' if integer else 'a number'} (got {_show(v, node)})",
-            )
-            return default
-        if not integer and not math.isfinite(float(v)):
-            self.error(node, f"{where}.{key} must be finite (got {v})")
-            return default
-        if positive and not v > 0:
-            self.error(node, f"{where}.{key} must be positive (got {v})")
-            return default
-        if (lo is not None and v < lo) or (hi is not None and v > hi):
-            self.error(node, f"{where}.{key} must be in [{lo}, {hi}] (got {v})")
-            return default
-        return v if integer else float(v)
-
-    def string(
-        self, m: dict[str, yaml.Node], key: str, where: str, default: str | None
-    ) -> str | None:
-        node = m.get(key)
-        if node is None:
-            return default
-        v = self.value(node) if isinstance(node, yaml.ScalarNode) else None
-        if not isinstance(v, str) or not v:
-            self.error(node, f"{where}.{key} must be a non-empty string (got {_show(v, node)})")
-            return default
-        return v
-
-    def boolean(self, m: dict[str, yaml.Node], key: str, where: str, default: bool) -> bool:
-        node = m.get(key)
-        if node is None:
-            return default
-        v = self.value(node) if isinstance(node, yaml.ScalarNode) else None
-        if not isinstance(v, bool):
-            self.error(node, f"{where}.{key} must be true or false (got {_show(v, node)})")
-            return default
-        return v
-
-    def host(
-        self, m: dict[str, yaml.Node], key: str, where: str, default: str | None
-    ) -> str | None:
-        node = m.get(key)
-        v = self.string(m, key, where, default)
-        if node is None or v is None:
-            return v
-        try:
-            ipaddress.ip_address(v)
-            return v
-        except ValueError:
-            if _HOST_RE.match(v) and not re.fullmatch(r"[0-9.]+", v):
-                return v
-        self.error(node, f"{where}.{key} must be an IP address or host name (got '{v}')")
-        return default
-
-    def vector(
-        self,
-        m: dict[str, yaml.Node],
-        key: str,
-        where: str,
-        n: int,
-        default: tuple[float, ...] | None,
-    ) -> tuple[float, ...] | None:
-        node = m.get(key)
-        if node is None:
-            return default
-        return self.vector_node(node, f"{where}.{key}", n, default)
-
-    def vector_node(self, node: yaml.Node, where: str, n: int, default: Any) -> Any:
-        if not isinstance(node, yaml.SequenceNode) or len(node.value) != n:
-            got = f"{len(node.value)} items" if isinstance(node, yaml.SequenceNode) else _kind(node)
-            self.error(node, f"{where} must be a list of {n} numbers (got {got})")
-            return default
-        out = []
-        for item in node.value:
-            v = self.value(item) if isinstance(item, yaml.ScalarNode) else None
-            if (
-                isinstance(v, bool)
-                or not isinstance(v, (int, float))
-                or not math.isfinite(float(v))
-            ):
-                self.error(item, f"{where}: items must be finite numbers (got {_show(v, item)})")
-                return default
-            out.append(float(v))
-        return tuple(out)
-
-    def interval(
-        self, m: dict[str, yaml.Node], key: str, where: str, default: tuple[float, float]
-    ) -> tuple[float, float]:
-        v = self.vector(m, key, where, 2, None)
-        if v is None:
-            return default
-        if not v[0] < v[1]:
-            self.error(
-                m[key],
-                f"{where}.{key}: the lower bound {v[0]} must be below the upper bound {v[1]}",
-            )
-            return default
-        return (v[0], v[1])
-
-
-def _kind(node: yaml.Node) -> str:
-    if isinstance(node, yaml.MappingNode):
-        return "a mapping"
-    if isinstance(node, yaml.SequenceNode):
-        return "a list"
-    return f"'{node.value}'" if isinstance(node, yaml.ScalarNode) else "nothing"
-
-
-def _show(v: Any, node: yaml.Node) -> str:
-    if not isinstance(node, yaml.ScalarNode):
-        return _kind(node)
-    return repr(v)
-
-
 _TOP = ("name", "robot", "gripper", "skin", "workspace", "safety", "watchdog")
 
 
@@ -351,7 +148,7 @@ def parse_rig_config(text: str, path: str = "<config>") -> RigConfig:
             raise HardwareInputError(f"YAML error: {exc}", path) from None
         if root is None:
             raise HardwareInputError("the rig config is empty", path, 1, 1)
-        r = _Reader(path, loader)
+        r = ConfigReader(path, loader)
         cfg = _parse(r, root)
     finally:
         loader.dispose()
@@ -362,7 +159,7 @@ def parse_rig_config(text: str, path: str = "<config>") -> RigConfig:
     return cfg
 
 
-def _parse(r: _Reader, root: yaml.Node) -> RigConfig | None:
+def _parse(r: ConfigReader, root: yaml.Node) -> RigConfig | None:
     top = r.mapping(
         root, "config", _TOP, required=("robot", "gripper", "skin", "workspace", "safety")
     )
@@ -394,7 +191,7 @@ def _parse(r: _Reader, root: yaml.Node) -> RigConfig | None:
     )
 
 
-def _robot(r: _Reader, node: yaml.Node | None) -> RobotConfig | None:
+def _robot(r: ConfigReader, node: yaml.Node | None) -> RobotConfig | None:
     if node is None:
         return None
     keys = (
@@ -422,7 +219,7 @@ def _robot(r: _Reader, node: yaml.Node | None) -> RobotConfig | None:
     return cfg if ip else None
 
 
-def _gripper(r: _Reader, node: yaml.Node | None) -> GripperConfig | None:
+def _gripper(r: ConfigReader, node: yaml.Node | None) -> GripperConfig | None:
     if node is None:
         return None
     keys = (
@@ -461,7 +258,7 @@ def _gripper(r: _Reader, node: yaml.Node | None) -> GripperConfig | None:
     return cfg if ip else None
 
 
-def _skin(r: _Reader, node: yaml.Node | None) -> SkinConfig | None:
+def _skin(r: ConfigReader, node: yaml.Node | None) -> SkinConfig | None:
     if node is None:
         return None
     keys = ("transport", "host", "port", "sender", "rate_hz", "stale_timeout", "detector", "pads")
@@ -515,11 +312,11 @@ def _skin(r: _Reader, node: yaml.Node | None) -> SkinConfig | None:
     )
 
 
-def _pads(r: _Reader, node: yaml.Node | None) -> list[PadGeometry]:
+def _pads(r: ConfigReader, node: yaml.Node | None) -> list[PadGeometry]:
     if node is None:
         return []
     if not isinstance(node, yaml.SequenceNode) or not node.value:
-        r.error(node, f"skin.pads must be a non-empty list of pads (got {_kind(node)})")
+        r.error(node, f"skin.pads must be a non-empty list of pads (got {node_kind(node)})")
         return []
     pads: list[PadGeometry] = []
     seen: set[str] = set()
@@ -573,7 +370,7 @@ def _pads(r: _Reader, node: yaml.Node | None) -> list[PadGeometry]:
     return pads
 
 
-def _safety(r: _Reader, node: yaml.Node | None) -> SafetyLimits | None:
+def _safety(r: ConfigReader, node: yaml.Node | None) -> SafetyLimits | None:
     if node is None:
         return None
     keys = (
@@ -637,7 +434,7 @@ def _safety(r: _Reader, node: yaml.Node | None) -> SafetyLimits | None:
 
 
 def _workspace(
-    r: _Reader,
+    r: ConfigReader,
     node: yaml.Node | None,
     limits: SafetyLimits | None,
     tcp_offset: tuple[float, ...] | None,

@@ -18,7 +18,7 @@ from behaviours.motion import Leg, LegOutcome, LegRunner
 from bt_blind.cli import main
 from hardware.clock import SimClock
 from hardware.interfaces import Pose
-from hardware.safety import SafeArm
+from hardware.safe_arm import SafeArm
 
 pytest.importorskip("hardware.sim")
 

@@ -17,7 +17,7 @@ import pytest
 
 from behaviours import plus
 from behaviours.geometry import Rect
-from behaviours.ranked_grasp import RankGraspsParams
+from behaviours.grasp_checks import RankGraspsParams
 from bt_blind.loader import load_tree
 from bt_blind.runner import Runner
 

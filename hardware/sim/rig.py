@@ -30,7 +30,8 @@ import numpy as np
 from hardware.body import BodyModel
 from hardware.clock import SimClock
 from hardware.interfaces import RigFault, Workspace
-from hardware.safety import Envelope, SafeArm, SafetyLimits, tool_matrix
+from hardware.safe_arm import SafeArm
+from hardware.safety import Envelope, SafetyLimits, tool_matrix
 from hardware.sim import gripper as G
 from hardware.sim.arena import BASKET, ROBOT_BASE_RADIUS, TABLE, build_arena
 from hardware.sim.ft import SimForceTorque
@@ -143,7 +144,7 @@ class SimRig:
     times real time, None for as fast as possible).
 
     The arm sits behind the safety layer, as the real one does: ``arm`` is a
-    :class:`~hardware.safety.SafeArm` over the simulated arm (``raw_arm``) with
+    :class:`~hardware.safe_arm.SafeArm` over the simulated arm (``raw_arm``) with
     ``limits`` (default: the shipped real-robot config's) on the simulated
     body, or with an explicit ``envelope``. ``limits=None`` and no envelope
     runs without one (research only: ``bt-blind run --no-safety``).

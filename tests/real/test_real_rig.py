@@ -23,7 +23,7 @@ from hardware.interfaces import Pose, RigFault
 from hardware.onrobot import RGGripper, RGSimServer
 from hardware.real_rig import DryRunRig, RealRig, make_real_rig
 from hardware.rig_config import load_rig_config
-from hardware.safety import SafeArm
+from hardware.safe_arm import SafeArm
 from hardware.ur import URArm, URForceTorque
 from hardware.ur.standin import StandInRobot
 

@@ -14,7 +14,8 @@ from envelope_fakes import DOWN, ENVELOPE, LATERAL, LIM, RecordingArm, at
 
 from hardware.body import Zone
 from hardware.interfaces import Pose, Wrench
-from hardware.safety import LimitKind, SafeArm, SafetyLimits
+from hardware.safe_arm import SafeArm
+from hardware.safety import LimitKind, SafetyLimits
 
 
 class FT:
