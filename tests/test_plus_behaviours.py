@@ -244,3 +244,31 @@ def test_the_recorded_descent_checks_its_params_as_the_paper_descent_does() -> N
         "expected one of 'tilt' | 'vertical'" in e.message
         and "did you mean 'vertical'" in e.message
     )
+
+
+def test_a_phase_dropped_in_yaml_is_not_run(tmp_path) -> None:
+    # The localization's rounds are nodes of localize_plus.yaml: a copy without rounds 2
+    # and 3 localizes from the search line and round 1 alone (four probes), and still bins.
+    from bt_blind.loader import bundled_trees
+
+    trees = bundled_trees()
+    for name in ("clear_table_plus", "grasp_plus"):
+        (tmp_path / f"{name}.yaml").write_text(trees[name].read_text())
+    text = trees["localize_plus"].read_text()
+    start = text.index("      - behaviour: PlanProbeRound\n        name: PlanRound2")
+    end = text.index("      - behaviour: LeaveProbedObject")
+    (tmp_path / "localize_plus.yaml").write_text(text[:start] + text[end:])
+    tree = load_tree(tmp_path / "clear_table_plus.yaml")
+    names = {n.path.rsplit("/", 1)[-1] for n in tree.nodes}
+    assert "PlanRound1" in names and not {"PlanRound2", "Round3Line"} & names
+    rig = sim.SimRig(sim.Scene.default())
+    try:
+        res = Runner(tree, rig, max_time=400.0).run()
+        info = rig.info()
+    finally:
+        rig.close()
+    assert info["objects_in_bin"] == 1, _describe(res)
+    probes = [e for e in res.events if e.kind == "ft_contact"]
+    assert probes and not any("round-2" in e.message or "round-3" in e.message for e in probes)
+    fit = next(e for e in res.events if e.kind == "object_localized")
+    assert fit.data["probes"] == 4, fit.data
