@@ -265,6 +265,18 @@ class GraspSession:
         """The candidate being tried (None before the first)."""
         return self.poses.candidate if self.poses is not None else None
 
+    def blackboard_view(self) -> dict[str, object]:
+        """What the viewer and the tick log show of the session."""
+        c = self.candidate
+        return {
+            "candidate": c.label if c is not None else None,
+            "index": self.index,
+            "left": max(len(self.cands) - self.index - 1, 0),
+            "attempts": self.attempts,
+            "skipped": self.skipped,
+            "held": self.held,
+        }
+
 
 def top_candidates(shape: sf.Shape, r: Ranking, lying: bool = False) -> list[GraspCandidate]:
     """Grasps from above for an outline too long to stand: jaws across its width.

@@ -95,6 +95,15 @@ class ProbeSession:
         """How many probes touched."""
         return sum(1 for r in self.records if r.hit)
 
+    def blackboard_view(self) -> dict[str, object]:
+        """What the viewer and the tick log show of the session (it changes every line)."""
+        return {
+            "queued": [line.kind.value for line in self.queue],
+            "probes": len(self.records),
+            "hits": self.hits,
+            "notes": len(self.notes),
+        }
+
 
 def search_lines(
     rect: geo.Rect,

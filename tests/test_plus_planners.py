@@ -179,3 +179,21 @@ def test_choose_drop_takes_the_first_clear_turn_and_skips_unreachable_ones() -> 
     assert choice.turn == 0.0  # the grasp's own approach needs no check
     with pytest.raises(ValueError):
         basket.choose_drop([30.0], (1.0, 0.0), lambda t, s, a: False, spot_for)
+
+
+def test_sessions_show_a_summary_on_the_blackboard() -> None:
+    from bt_blind.viz.model import to_jsonable
+
+    s = pp.ProbeSession(
+        GEOMETRY, 0.05, 0.32, [pp.QueuedLine(np.zeros(2), np.ones(2), pp.ProbeKind.ROUND1)]
+    )
+    s.records.append(sf.ProbeRecord((0.0, 0.0), (1.0, 0.0), (0.1, 0.0), True))
+    assert to_jsonable(s) == {
+        "_type": "ProbeSession",
+        "queued": ["round-1"],
+        "probes": 1,
+        "hits": 1,
+        "notes": 0,
+    }
+    g = gp.GraspSession(sf.Shape("circle", (0.0, 0.6), 0.0, 0.1, 0.1), 0.09, RANKING, [])
+    assert to_jsonable(g)["candidate"] is None and to_jsonable(g)["left"] == 0

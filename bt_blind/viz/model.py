@@ -151,8 +151,10 @@ class TreeSpec:
 def to_jsonable(v: Any) -> Any:
     """A JSON-ready copy of a blackboard value.
 
-    Dataclasses (``Pose``, ``Footprint``, ...) become objects with a ``_type``
-    field, numpy arrays lists, numpy scalars numbers; anything else unknown its
+    A value with a ``blackboard_view()`` method is shown as what that returns (a
+    large working value such as a probe session, which changes every tick, is
+    summed up instead of copied whole). Dataclasses (``Pose``, ``Footprint``, ...)
+    become objects with a ``_type`` field, numpy arrays lists, numpy scalars numbers; anything else unknown its
     ``repr``. Used both for change detection and for the tick log.
     """
     if v is None or isinstance(v, (bool, int, str)):
@@ -161,6 +163,10 @@ def to_jsonable(v: Any) -> Any:
         return v
     if isinstance(v, Status):
         return v.value
+    view = getattr(v, "blackboard_view", None)
+    if callable(view) and not isinstance(v, type):
+        # A large working value (a probe or grasp session) says what is worth showing.
+        return {"_type": type(v).__name__, **to_jsonable(view())}
     if dataclasses.is_dataclass(v) and not isinstance(v, type):
         d: dict[str, Any] = {"_type": type(v).__name__}
         for f in dataclasses.fields(v):
