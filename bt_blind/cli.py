@@ -34,6 +34,7 @@ SUBCOMMAND_MODULES: list[str] = [
     "bt_blind.cli_replay",
     "bt_blind.cli_plot",
     "bt_blind.cli_rig",
+    "bt_blind.cli_emulate",
     "bt_blind.cli_trees",
 ]
 

@@ -1,0 +1,160 @@
+"""The paper's rig emulated at the wire, over one simulated world: ``bt-blind emulate``.
+
+One process (not the client's: ur_rtde's constructors hold the GIL) serves, on
+the addresses of a rig config (``configs/emulated.yaml``):
+
+* the UR controller's RTDE and dashboard servers
+  (:mod:`hardware.ur.controller_emulator`) over the simulated UR10e;
+* the OnRobot Compute Box with the RG6 (:mod:`hardware.onrobot.sim_server`:
+  pymodbus's own server, the manual's register map, one client at a time);
+* the AIRSKIN controller: one UDP datagram per sample at the config's rate
+  with the simulated pads' pressures, sent from the config's ``skin.sender``
+  address (the receiver drops any other sender).
+
+The simulation steps in real time. What it does not do yet: the UR script
+interface (so ``RTDEControlInterface`` cannot connect and the arm is not
+commanded over the wire), and the Compute Box's jaws are its register model's,
+not the simulated fingers (docs/real-robot.md, "Rehearsing on the emulator").
+
+Fault commands, one per line on stdin: the controller's (``silent S``,
+``reset``, ``estop``, ``protective``, ``release``, ``remote off|on``), ``skin
+stop``, ``skin start``, ``truth`` (the simulation's ground truth as JSON) and
+``quit``; the ground truth is printed when the emulator stops too.
+"""
+
+from __future__ import annotations
+
+import json
+import socket
+import sys
+import threading
+import time
+from typing import Any, TextIO
+
+from hardware.airskin.udp import encode_frame
+from hardware.onrobot.sim_server import RGRegisterModel, RGSimServer
+from hardware.rig_config import RigConfig
+from hardware.ur.controller_emulator import ControllerEmulator, run_sim
+
+__all__ = ["SkinEmulator", "RigEmulator"]
+
+
+class SkinEmulator:
+    """The AIRSKIN controller's datagrams at ``rate_hz``, from ``sender`` to ``host:port``."""
+
+    def __init__(self, rig: Any, sender: str, host: str, port: int, rate_hz: float) -> None:
+        """Bind the sending socket to ``sender`` (the address the receiver accepts)."""
+        self.rig = rig
+        self.addr = (host, port)
+        self.period = 1.0 / rate_hz
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind((sender, 0))
+        self.sending = threading.Event()
+        self.sending.set()
+        self.seq = 0
+
+    def run(self, stop: threading.Event) -> None:
+        """Send a sample each period until ``stop`` (none while paused)."""
+        next_t = time.monotonic()
+        while not stop.is_set():
+            if self.sending.is_set():
+                pressures = [r.pressure for r in self.rig.skin.readings()]
+                frame = encode_frame(self.seq, pressures, time.monotonic())
+                self.sock.sendto(frame, self.addr)
+                self.seq = (self.seq + 1) & 0xFFFFFFFF
+            next_t += self.period
+            time.sleep(max(0.0, next_t - time.monotonic()))
+
+    def close(self) -> None:
+        """Close the socket."""
+        self.sock.close()
+
+
+class RigEmulator:
+    """The three devices of a rig config, emulated over one simulated rig."""
+
+    def __init__(self, config: RigConfig, rig: Any) -> None:
+        """Bind every server to the config's addresses (OSError when one is taken)."""
+        self.config = config
+        self.rig = rig
+        self.stop = threading.Event()
+        self.ur = ControllerEmulator(config.robot.ip)
+        g = config.gripper
+        model = RGRegisterModel(g.model)
+        self.rg = RGSimServer(host=g.ip, port=g.port, unit=g.unit, model=model)
+        sc = config.skin
+        target = "127.0.0.1" if sc.host in ("0.0.0.0", "") else sc.host
+        self.skin = SkinEmulator(rig, sc.sender or "127.0.0.1", target, sc.port, sc.rate_hz)
+        self._threads: list[threading.Thread] = []
+
+    def start(self) -> None:
+        """Start stepping the simulation and serving."""
+        self.rg.start()
+        self.ur.start()
+        for fn, args in ((run_sim, (self.ur, self.rig, self.stop)), (self.skin.run, (self.stop,))):
+            t = threading.Thread(target=fn, args=args, daemon=True)
+            t.start()
+            self._threads.append(t)
+
+    def close(self) -> None:
+        """Stop everything."""
+        self.stop.set()
+        for t in self._threads:
+            t.join(timeout=2.0)
+        self.ur.close()
+        self.rg.stop()
+        self.skin.close()
+
+    def truth(self) -> dict[str, Any]:
+        """The simulation's ground truth: each object, where it is, whether it is in the basket."""
+        info = self.rig.info()
+        return {
+            "objects_total": info.get("objects_total"),
+            "objects_in_bin": info.get("objects_in_bin"),
+            "objects": info.get("objects"),
+        }
+
+    def command(self, line: str) -> str:
+        """Apply one stdin command; its answer."""
+        words = line.split()
+        if words == ["skin", "stop"]:
+            self.skin.sending.clear()
+            return "skin datagrams stopped"
+        if words == ["skin", "start"]:
+            self.skin.sending.set()
+            return "skin datagrams resumed"
+        if words == ["truth"]:
+            return json.dumps(self.truth())
+        return self.ur.fault(line)
+
+    def describe(self) -> str:
+        """Where each device listens."""
+        c = self.config
+        return (
+            f"ready: UR controller at {c.robot.ip} (RTDE 30004, dashboard 29999); "
+            f"RG6 Compute Box at {c.gripper.ip}:{self.rg.port} (unit {c.gripper.unit}); "
+            f"AIRSKIN datagrams from {self.skin.sock.getsockname()[0]} to "
+            f"{self.skin.addr[0]}:{self.skin.addr[1]} at {c.skin.rate_hz:g} Hz"
+        )
+
+
+def serve(emulator: RigEmulator, commands: TextIO = sys.stdin, out: TextIO = sys.stdout) -> int:
+    """Run until ``quit`` (or the end of ``commands``); print the ground truth at the end."""
+    emulator.start()
+    print(emulator.describe(), file=out, flush=True)
+    try:
+        for line in commands:
+            line = line.strip()
+            if not line:
+                continue
+            if line == "quit":
+                break
+            try:
+                print(emulator.command(line), file=out, flush=True)
+            except (ValueError, IndexError) as exc:
+                print(f"error: {exc}", file=out, flush=True)
+    finally:
+        truth = emulator.truth()
+        emulator.close()
+        print(f"truth: {json.dumps(truth)}", file=out, flush=True)
+    return 0
