@@ -270,7 +270,14 @@ class GraspSession:
         c = self.candidate
         return {
             "candidate": c.label if c is not None else None,
+            "outline": [
+                self.shape.kind,
+                round(self.shape.length, 4),
+                round(self.shape.width, 4),
+                round(self.shape.yaw, 4),
+            ],
             "index": self.index,
+            "ref_try": self.ref_try,
             "left": max(len(self.cands) - self.index - 1, 0),
             "attempts": self.attempts,
             "skipped": self.skipped,

@@ -11,15 +11,12 @@ own limits). The behaviours here, used by ``trees/clear_table_plus.yaml``
   contact goes to a history, every descent that found nothing carves the pads'
   footprints into the free space, and a contact on a spot that already failed
   twice is skipped (the sweep moves on instead of searching it again blindly);
-* :class:`ProbeShapeFT` -- finds the object inside the footprint with F/T scan
-  lines (centre line first, at most one object width apart), then probes it
-  from several directions (converging on the running estimate) and fits a
-  rectangle or circle (:mod:`behaviours.shape_fit`) with the F/T force
-  direction as a surface-normal cue; writes the shape, its centre and height;
-* :class:`RankedGrasp` -- lateral grasps along the fitted shape's principal
-  axes, best gripper fit first; the jaw width after closing is compared with
-  the fitted width across the jaws (a check before lifting, and a measurement
-  that is reported);
+* the localization steps of :mod:`behaviours.probe_shape` (``localize_plus.yaml``)
+  -- F/T search lines across the footprint, probe rounds converging on the
+  running estimate, and a rectangle or circle fitted to them;
+* the grasp steps of :mod:`behaviours.ranked_grasp` and :mod:`behaviours.grasp_checks`
+  (``grasp_plus.yaml``) -- candidates along the fitted shape's axes, best
+  gripper fit first, each checked by the closed jaw width before lifting;
 * :class:`RecordOutcome` -- books the object as binned (its outline becomes
   free space) or as failed at its place (so the skin will not send the arm
   back there more than ``max_failures`` times).

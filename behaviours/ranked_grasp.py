@@ -103,6 +103,7 @@ class NextGrasp(DrivesArm):
 
     NAME = "NextGrasp"
     Params = NextGraspParams
+    NEEDS = ("arm",)
     OUTPUTS = {"grasp": SESSION_PORT}
 
     def update(self) -> Status:

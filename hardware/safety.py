@@ -14,15 +14,13 @@ only at its end:
   speed is capped at ``slow_speed`` (UR's reduced mode, triggered by a plane);
 * **speed and acceleration caps**, Cartesian and joint; finite numbers, six
   joints inside +-360 deg;
-* **a wrist-force stop** (:meth:`SafeArm.poll`): above ``force_limit`` the arm
+* **a wrist-force stop** (:meth:`hardware.safe_arm.SafeArm.poll`): above ``force_limit`` the arm
   stops; until the force falls below 80 % of it only motions out of the
   contact (at least 10 % of their length along the reaction force) are accepted.
 
-:class:`hardware.safe_arm.SafeArm` wraps any :class:`~hardware.interfaces.Arm` (the UR10e adapter,
-the simulated arm) and implements the same protocol. A refused command is not
-sent: :meth:`SafeArm.move_linear` returns a command id whose
-:meth:`SafeArm.motion` reports ``error="refused by the safety layer: ..."``
-naming the limit, and the refusal is recorded in :attr:`SafeArm.violations`.
+:class:`hardware.safe_arm.SafeArm` wraps any :class:`~hardware.interfaces.Arm` (the
+UR10e adapter, the simulated arm), checks every command against the envelope and
+refuses what breaks it.
 The layer refuses; it never changes a command. Planning inside the envelope is
 the behaviours' job, and the envelope offers them the queries for it
 (:meth:`Envelope.lift_to_clear`, :meth:`Envelope.joint_reach`,
