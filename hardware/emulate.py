@@ -25,13 +25,12 @@ stop``, ``skin start``, ``truth`` (the simulation's ground truth as JSON) and
 from __future__ import annotations
 
 import json
-import socket
 import sys
 import threading
 import time
 from typing import Any, TextIO
 
-from hardware.airskin.udp import encode_frame
+from hardware.airskin.udp import UdpSkinSender
 from hardware.onrobot.sim_server import RGRegisterModel, RGSimServer
 from hardware.rig_config import RigConfig
 from hardware.ur.controller_emulator import ControllerEmulator, run_sim
@@ -42,32 +41,31 @@ __all__ = ["SkinEmulator", "RigEmulator"]
 class SkinEmulator:
     """The AIRSKIN controller's datagrams at ``rate_hz``, from ``sender`` to ``host:port``."""
 
-    def __init__(self, rig: Any, sender: str, host: str, port: int, rate_hz: float) -> None:
-        """Bind the sending socket to ``sender`` (the address the receiver accepts)."""
+    def __init__(
+        self, rig: Any, lock: threading.Lock, sender: str, host: str, port: int, rate_hz: float
+    ) -> None:
+        """Send from ``sender`` (the address the receiver accepts); ``lock`` guards the rig."""
         self.rig = rig
-        self.addr = (host, port)
+        self.lock = lock
         self.period = 1.0 / rate_hz
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.bind((sender, 0))
+        self.sender = UdpSkinSender(host, port, bind=sender)
         self.sending = threading.Event()
         self.sending.set()
-        self.seq = 0
 
     def run(self, stop: threading.Event) -> None:
         """Send a sample each period until ``stop`` (none while paused)."""
         next_t = time.monotonic()
         while not stop.is_set():
             if self.sending.is_set():
-                pressures = [r.pressure for r in self.rig.skin.readings()]
-                frame = encode_frame(self.seq, pressures, time.monotonic())
-                self.sock.sendto(frame, self.addr)
-                self.seq = (self.seq + 1) & 0xFFFFFFFF
+                with self.lock:
+                    pressures = [r.pressure for r in self.rig.skin.readings()]
+                self.sender.send(pressures)
             next_t += self.period
             time.sleep(max(0.0, next_t - time.monotonic()))
 
     def close(self) -> None:
         """Close the socket."""
-        self.sock.close()
+        self.sender.close()
 
 
 class RigEmulator:
@@ -78,20 +76,26 @@ class RigEmulator:
         self.config = config
         self.rig = rig
         self.stop = threading.Event()
+        self.lock = threading.Lock()  # PyBullet is not thread-safe: one user of the rig at a time
         self.ur = ControllerEmulator(config.robot.ip)
         g = config.gripper
         model = RGRegisterModel(g.model)
         self.rg = RGSimServer(host=g.ip, port=g.port, unit=g.unit, model=model)
         sc = config.skin
         target = "127.0.0.1" if sc.host in ("0.0.0.0", "") else sc.host
-        self.skin = SkinEmulator(rig, sc.sender or "127.0.0.1", target, sc.port, sc.rate_hz)
+        self.skin = SkinEmulator(
+            rig, self.lock, sc.sender or "127.0.0.1", target, sc.port, sc.rate_hz
+        )
         self._threads: list[threading.Thread] = []
 
     def start(self) -> None:
         """Start stepping the simulation and serving."""
         self.rg.start()
         self.ur.start()
-        for fn, args in ((run_sim, (self.ur, self.rig, self.stop)), (self.skin.run, (self.stop,))):
+        for fn, args in (
+            (run_sim, (self.ur, self.rig, self.stop, self.lock)),
+            (self.skin.run, (self.stop,)),
+        ):
             t = threading.Thread(target=fn, args=args, daemon=True)
             t.start()
             self._threads.append(t)
@@ -107,7 +111,8 @@ class RigEmulator:
 
     def truth(self) -> dict[str, Any]:
         """The simulation's ground truth: each object, where it is, whether it is in the basket."""
-        info = self.rig.info()
+        with self.lock:
+            info = self.rig.info()
         return {
             "objects_total": info.get("objects_total"),
             "objects_in_bin": info.get("objects_in_bin"),
@@ -133,8 +138,8 @@ class RigEmulator:
         return (
             f"ready: UR controller at {c.robot.ip} (RTDE 30004, dashboard 29999); "
             f"RG6 Compute Box at {c.gripper.ip}:{self.rg.port} (unit {c.gripper.unit}); "
-            f"AIRSKIN datagrams from {self.skin.sock.getsockname()[0]} to "
-            f"{self.skin.addr[0]}:{self.skin.addr[1]} at {c.skin.rate_hz:g} Hz"
+            f"AIRSKIN datagrams from {self.skin.sender.source} to "
+            f"{self.skin.sender.addr[0]}:{self.skin.sender.addr[1]} at {c.skin.rate_hz:g} Hz"
         )
 
 

@@ -253,10 +253,18 @@ class UdpSkinReceiver:
 class UdpSkinSender:
     """Sends skin datagrams to ``host:port``: the controller's side, for tests, demos and bridges."""
 
-    def __init__(self, host: str, port: int) -> None:
+    def __init__(self, host: str, port: int, bind: str | None = None) -> None:
+        """Send to ``host:port``; from the address ``bind`` when given (the controller's own)."""
         self.addr = (host, port)
         self.seq = 0
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        if bind is not None:
+            self._sock.bind((bind, 0))
+
+    @property
+    def source(self) -> str:
+        """The address the datagrams come from (0.0.0.0 before the first when not bound)."""
+        return self._sock.getsockname()[0]
 
     def send(
         self, pressures: list[float] | tuple[float, ...], flags: int = 0, stamp: float | None = None

@@ -173,7 +173,7 @@ class ControllerEmulator:
         self._stop = threading.Event()
         self._conns: set[socket.socket] = set()
         self._conns_lock = threading.Lock()
-        self._input_owner: dict[str, int] = {}
+        self._input_owner: dict[str, int] = {}  # guarded by _conns_lock
         self._servers = [self._listen(RTDE_PORT), self._listen(DASHBOARD_PORT)]
         self._threads: list[threading.Thread] = []
 
@@ -222,8 +222,8 @@ class ControllerEmulator:
         finally:
             with self._conns_lock:
                 self._conns.discard(conn)
-            for k in [k for k, v in self._input_owner.items() if v == id(conn)]:
-                del self._input_owner[k]
+                for k in [k for k, v in self._input_owner.items() if v == id(conn)]:
+                    del self._input_owner[k]
             conn.close()
 
     # ------------------------------------------------------------------ faults
@@ -306,22 +306,17 @@ class ControllerEmulator:
             elif kind == rw.Package.CONTROL_PACKAGE_SETUP_INPUTS:
                 names = [n for n in body.decode().split(",") if n]
                 types = []
-                for n in names:
-                    t = rw.input_type(n)
-                    owner = self._input_owner.get(n)
-                    types.append(
-                        "NOT_FOUND"
-                        if t is None
-                        else "IN_USE"
-                        if owner not in (None, id(conn))
-                        else t
-                    )
                 rid = 0
-                if all(t in rw.FORMATS for t in types):
-                    rid = len(outputs) + len(inputs) + 1
-                    inputs[rid] = _Recipe(rid, names, types)
+                with self._conns_lock:
                     for n in names:
-                        self._input_owner[n] = id(conn)
+                        t = rw.input_type(n)
+                        taken = self._input_owner.get(n) not in (None, id(conn))
+                        types.append("NOT_FOUND" if t is None else "IN_USE" if taken else t)
+                    if all(t in rw.FORMATS for t in types):
+                        rid = len(outputs) + len(inputs) + 1
+                        inputs[rid] = _Recipe(rid, names, types)
+                        for n in names:
+                            self._input_owner[n] = id(conn)
                 reply(kind, bytes([rid]) + ",".join(types).encode())
             elif kind == rw.Package.CONTROL_PACKAGE_START:
                 sending.set()
@@ -462,13 +457,23 @@ def _sample_sim(rig: Any, state: ControllerState) -> None:
 
 
 def run_sim(
-    emulator: ControllerEmulator, rig: Any, stop: threading.Event, dt: float = 0.02
+    emulator: ControllerEmulator,
+    rig: Any,
+    stop: threading.Event,
+    lock: threading.Lock | None = None,
+    dt: float = 0.02,
 ) -> None:
-    """Step the simulation in real time, ``dt`` at a time, and publish its state, until ``stop``."""
+    """Step the simulation in real time, ``dt`` at a time, and publish its state, until ``stop``.
+
+    ``lock``, held while stepping, is shared with the rig's other users (PyBullet is not
+    thread-safe).
+    """
+    lock = lock or threading.Lock()
     next_t = time.monotonic()
     while not stop.is_set():
-        rig.advance(dt)
-        _sample_sim(rig, emulator.state)
+        with lock:
+            rig.advance(dt)
+            _sample_sim(rig, emulator.state)
         next_t += dt
         time.sleep(max(0.0, next_t - time.monotonic()))
         if time.monotonic() - next_t > 1.0:  # fell behind (a slow machine): do not race
