@@ -72,7 +72,7 @@ def _cmd_emulate(args: argparse.Namespace) -> int:
         raise located(e, ConfigError) from None
     except ValueError as e:
         raise UsageError(f"--object: {e}") from None
-    rig = SimRig(scene)
+    rig = SimRig(scene, limits=None)  # the robot itself: the safety envelope is the client's
     try:
         emulator = RigEmulator(config, rig)
     except OSError as e:

@@ -270,7 +270,9 @@ class Runner:
             self._shutdown_tree()
             self.result = self._result("FAULT", f"rig fault: {message}")
             self._notify("on_finish", self.result)
-            raise HardwareError(f"rig fault: {message} (the robot was stopped)") from e
+            told = message.endswith("stopped)")  # the rig already says it stopped the arm
+            suffix = "" if told else " (the robot was stopped)"
+            raise HardwareError(f"rig fault: {message}{suffix}") from e
         except BaseException:
             self._safe_stop()
             raise

@@ -68,7 +68,7 @@ TRUTH_AFTER = frozenset(
     }
 )
 
-_PACKAGES = ("bt-blind", "py-trees", "numpy", "pybullet", "rich", "pyyaml", "ur-rtde")
+_PACKAGES = ("bt-blind", "py-trees", "numpy", "pybullet", "rich", "pyyaml", "ur-rtde", "pymodbus")
 
 
 class TickLogError(BtBlindError):

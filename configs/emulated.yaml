@@ -14,7 +14,9 @@ robot:
   connect_timeout: 3.0          # s, for the RTDE handshake
   tcp_offset: [0.0, 0.0, 0.215, 0.0, 0.0, 0.0]  # flange -> fingertip centre (UR pose, m / rad)
   payload: 1.25                 # kg: RG6 with quick changer
-  watchdog_hz: 10               # robot-side RTDE watchdog: the controller stops if not kicked this often
+  watchdog_hz: 4                # robot-side RTDE watchdog: the controller stops the program if not kicked
+  #                             # this often (250 ms: above the longest control cycle measured, 124 ms, and
+  #                             # below the host watchdog's 0.5 s)
 
 gripper:
   ip: 127.0.0.42                # the emulated Compute Box
@@ -36,7 +38,8 @@ skin:
   #                             # are dropped
   rate_hz: 30                   # the controller's sample rate
   stale_timeout: 0.5            # s without a datagram before the arm is stopped
-  detector: {k: 4.0, threshold: 0.5, window: 30}
+  detector: {k: 5.0, threshold: 1.0, window: 30}   # the simulation's (its pads have 0.15 N of noise):
+  #                             # k 4 and 0.5 would fire on noise about once every 8 s (10 pads at 30 Hz)
   pads:                         # in the order of the datagram's pressures
     - {name: upper_arm_shoulder, link: upper_arm, offset: [-0.085, -0.085, 0.176], rpy_deg: [90, 0, 0], size: [0.13, 0.15]}
     - {name: upper_arm_bottom, link: upper_arm, offset: [-0.365, -0.085, 0.176], rpy_deg: [90, 0, 0], size: [0.40, 0.15]}

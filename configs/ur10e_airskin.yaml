@@ -16,7 +16,9 @@ robot:
   connect_timeout: 3.0          # s, for the RTDE handshake
   tcp_offset: [0.0, 0.0, 0.215, 0.0, 0.0, 0.0]  # flange -> fingertip centre (UR pose, m / rad)
   payload: 1.25                 # kg: RG6 with quick changer
-  watchdog_hz: 10               # robot-side RTDE watchdog: the controller stops if not kicked this often
+  watchdog_hz: 4                # robot-side RTDE watchdog: the controller stops the program if not kicked
+  #                             # this often (250 ms: above the longest control cycle measured, 124 ms, and
+  #                             # below the host watchdog's 0.5 s)
 
 gripper:
   ip: 192.168.1.1               # OnRobot Compute Box

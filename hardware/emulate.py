@@ -11,14 +11,16 @@ the addresses of a rig config (``configs/emulated.yaml``):
   with the simulated pads' pressures, sent from the config's ``skin.sender``
   address (the receiver drops any other sender).
 
-The simulation steps in real time. What it does not do yet: the UR script
-interface (so ``RTDEControlInterface`` cannot connect and the arm is not
-commanded over the wire), and the Compute Box's jaws are its register model's,
-not the simulated fingers (docs/real-robot.md, "Rehearsing on the emulator").
+The simulation steps in real time; ur_rtde's control script moves the
+simulated arm, and the Compute Box's grip commands move the simulated fingers
+(:class:`SimFingers`): the real rig's drivers clear the table through the
+wire (docs/real-robot.md, "Rehearsing on the emulator").
 
 Fault commands, one per line on stdin: the controller's (``silent S``,
-``reset``, ``estop``, ``protective``, ``release``, ``remote off|on``), ``skin
-stop``, ``skin start``, ``truth`` (the simulation's ground truth as JSON) and
+``reset``, ``estop``, ``protective``, ``release``, ``script stop``, ``remote
+off|on``), ``skin stop``, ``skin start``, ``gripper delay S`` (each Modbus
+reply takes S seconds), ``state`` (the controller's modes and the arm's joints
+as JSON), ``truth`` (the simulation's ground truth as JSON) and
 ``quit``; the ground truth is printed when the emulator stops too.
 """
 
@@ -34,8 +36,53 @@ from hardware.airskin.udp import UdpSkinSender
 from hardware.onrobot.sim_server import RGRegisterModel, RGSimServer
 from hardware.rig_config import RigConfig
 from hardware.ur.controller_emulator import ControllerEmulator, run_sim
+from hardware.ur.sim_robot import SimRobot
 
-__all__ = ["SkinEmulator", "RigEmulator"]
+__all__ = ["SimFingers", "SkinEmulator", "RigEmulator"]
+
+
+class SimFingers(RGRegisterModel):
+    """The Compute Box's registers over the simulated RG6's fingers.
+
+    A grip command moves the simulated jaws (target width between the
+    fingertips, force); the width, busy and grip-detected bits are read back
+    from the simulated gripper. Grip detection is the simulated gripper's own
+    (both fingers on one body), not yet the RG6's force and width logic.
+    """
+
+    def __init__(self, rig: Any, lock: threading.Lock, model: str = "rg6") -> None:
+        """Serve ``rig.gripper`` under ``lock`` (the rig's)."""
+        super().__init__(model)
+        self.rig = rig
+        self.rig_lock = lock
+        self.update()
+
+    def command(self, control: int, force_reg: int, width_reg: int) -> None:
+        """A write of the control register: grip (with or without the offset) or stop."""
+        self.update()
+        self.commands.append((control, force_reg, width_reg))
+        if self.safety_bits:
+            return
+        if control == 0x0008:  # stop
+            with self.rig_lock:
+                self.rig.gripper.stop()
+            return
+        if control not in (0x0001, 0x0010) or self.busy:  # a grip while busy is ignored
+            return
+        width = width_reg / 10000.0 + (2.0 * self.fingertip_offset if control == 0x0010 else 0.0)
+        self.target = min(max(width, 0.0), self.max_width)
+        self.force = min(force_reg / 10.0, self.max_force)
+        with self.rig_lock:
+            self.rig.gripper.move(self.width_at(self.target), self.force)
+            self.busy = True
+
+    def update(self, now: float | None = None) -> None:
+        """Read the simulated jaws."""
+        with self.rig_lock:
+            st = self.rig.gripper.state()
+        self.width = st.width + 2.0 * self.fingertip_offset
+        self.busy = st.busy
+        self.grip = st.grasp_detected
 
 
 class SkinEmulator:
@@ -77,9 +124,9 @@ class RigEmulator:
         self.rig = rig
         self.stop = threading.Event()
         self.lock = threading.Lock()  # PyBullet is not thread-safe: one user of the rig at a time
-        self.ur = ControllerEmulator(config.robot.ip)
+        self.ur = ControllerEmulator(config.robot.ip, robot=SimRobot(rig, self.lock))
         g = config.gripper
-        model = RGRegisterModel(g.model)
+        model = SimFingers(rig, self.lock, g.model)
         self.rg = RGSimServer(host=g.ip, port=g.port, unit=g.unit, model=model)
         sc = config.skin
         target = "127.0.0.1" if sc.host in ("0.0.0.0", "") else sc.host
@@ -128,15 +175,30 @@ class RigEmulator:
         if words == ["skin", "start"]:
             self.skin.sending.set()
             return "skin datagrams resumed"
+        if len(words) == 3 and words[:2] == ["gripper", "delay"]:
+            self.rg.reply_delay = float(words[2])
+            return f"gripper replies take {self.rg.reply_delay:g} s"
         if words == ["truth"]:
             return json.dumps(self.truth())
+        if words == ["state"]:
+            st = self.ur.state
+            with st.lock:
+                snap = {
+                    "robot_mode": st.robot_mode,
+                    "safety_mode": st.safety_mode,
+                    "program_running": st.program_running,
+                    "q": st.q,
+                    "qd": st.qd,
+                    "tcp_pose": st.tcp_pose,
+                }
+            return json.dumps(snap)
         return self.ur.fault(line)
 
     def describe(self) -> str:
         """Where each device listens."""
         c = self.config
         return (
-            f"ready: UR controller at {c.robot.ip} (RTDE 30004, dashboard 29999); "
+            f"ready: UR controller at {c.robot.ip} (RTDE 30004, dashboard 29999, script 30002/30003); "
             f"RG6 Compute Box at {c.gripper.ip}:{self.rg.port} (unit {c.gripper.unit}); "
             f"AIRSKIN datagrams from {self.skin.sender.source} to "
             f"{self.skin.sender.addr[0]}:{self.skin.sender.addr[1]} at {c.skin.rate_hz:g} Hz"

@@ -51,7 +51,7 @@ class RobotConfig:
     connect_timeout: float = 3.0
     tcp_offset: tuple[float, ...] = (0.0, 0.0, 0.2, 0.0, 0.0, 0.0)
     payload: float | None = None
-    watchdog_hz: float = 10.0
+    watchdog_hz: float = 4.0
     home_speed: float = 0.5
 
 
@@ -213,7 +213,7 @@ def _robot(r: ConfigReader, node: yaml.Node | None) -> RobotConfig | None:
         connect_timeout=r.number(m, "connect_timeout", "robot", 3.0, lo=0.1, hi=60.0),
         tcp_offset=r.vector(m, "tcp_offset", "robot", 6, (0.0, 0.0, 0.2, 0.0, 0.0, 0.0)),
         payload=r.number(m, "payload", "robot", None, lo=0.0, hi=12.5),
-        watchdog_hz=r.number(m, "watchdog_hz", "robot", 10.0, lo=1.0, hi=500.0),
+        watchdog_hz=r.number(m, "watchdog_hz", "robot", 4.0, lo=1.0, hi=500.0),
         home_speed=r.number(m, "home_speed", "robot", 0.5, positive=True),
     )
     return cfg if ip else None

@@ -26,6 +26,7 @@ address and a hint, within the configured timeout.
 
 from __future__ import annotations
 
+import logging
 from typing import Any
 
 from hardware.clock import WallClock
@@ -33,6 +34,9 @@ from hardware.interfaces import Clock, GraspState, RigFault
 from hardware.onrobot import registers as reg
 
 __all__ = ["RGGripper", "RGStatus"]
+
+# pymodbus logs every unanswered request to stderr; the client reports the failure itself.
+logging.getLogger("pymodbus").addHandler(logging.NullHandler())
 
 
 class RGStatus:

@@ -199,7 +199,11 @@ class URArm:
     ``tcp_offset`` (a UR pose, flange to TCP), ``payload`` (kg) and
     ``watchdog_hz`` (the robot-side RTDE watchdog: the controller stops the
     program if :meth:`kick` is not called that often) are applied on
-    construction and after every reconnect.
+    construction and after every reconnect. A move that ends farther than
+    ``position_tolerance`` (m, linear moves) or ``joint_tolerance`` (rad, on
+    any joint, joint moves) from its target failed. The joint tolerance covers
+    the emulated robot too: the simulated arm's elbow sags up to 2e-3 rad when
+    the arm is stretched out, where a UR10e settles within about 1e-4 rad.
     """
 
     def __init__(
@@ -212,6 +216,7 @@ class URArm:
         payload: float | None = None,
         watchdog_hz: float | None = None,
         position_tolerance: float = 0.002,
+        joint_tolerance: float = 0.003,
         start_timeout: float = 1.0,
     ) -> None:
         self.control = serialized(control)
@@ -221,6 +226,7 @@ class URArm:
         self.payload = payload
         self.watchdog_hz = watchdog_hz
         self.position_tolerance = position_tolerance
+        self.joint_tolerance = joint_tolerance
         self.start_timeout = start_timeout
         self._id = 0
         self._kind: str | None = None  # "L" or "J"
@@ -400,7 +406,7 @@ class URArm:
             return (
                 float(np.linalg.norm(self.tcp_pose().xyz - self._target)) <= self.position_tolerance
             )
-        return float(np.max(np.abs(self.joint_positions() - self._target))) <= 1e-3
+        return float(np.max(np.abs(self.joint_positions() - self._target))) <= self.joint_tolerance
 
     def motion(self) -> MotionState:
         """The current command: moving, fraction of the path done, and the error if it failed."""

@@ -18,12 +18,21 @@ real controller, served over real sockets from the simulated UR10e of
 Faults at the wire, for tests and rehearsals (:meth:`ControllerEmulator.fault`):
 the RTDE link silent for N seconds (the sockets stay open, nothing is sent,
 as the stalled link ur_rtde keeps calling "connected"), every connection
-reset, an emergency stop, a protective stop, remote control refused.
+reset, an emergency stop, a protective stop, the control script stopped,
+remote control refused.
 
-Not emulated (docs/real-robot.md): the script interface on 30002/30003 that
-``RTDEControlInterface`` uploads its control script to, so commanded motion
-still needs the real robot or the simulator's own rig; the real controller's
-timing, its safety planes and URCaps.
+* **the script interface** on 30002 and 30003: ur_rtde's control script,
+  once received, runs as the controller runs it, 500 cycles a second
+  (:mod:`hardware.ur.control_script`) over the simulated arm
+  (:mod:`hardware.ur.sim_robot`): moves with async progress, stops, TCP,
+  payload, F/T zeroing, kinematics and the RTDE watchdog;
+* **a protective stop** when the wrist force exceeds the controller's limit
+  (``force_limit``, 150 N: the e-Series' factory safety configuration).
+
+Not emulated (docs/real-robot.md): programs other than ur_rtde's control
+script, the real-time commands (servo, speed, force mode), the primary and
+secondary interfaces' state streams, the real controller's timing, its safety
+planes and URCaps.
 
 Run it in a process of its own (ur_rtde's constructors hold the GIL, so an
 emulator in the client's process deadlocks)::
@@ -32,8 +41,8 @@ emulator in the client's process deadlocks)::
 
 It prints ``ready HOST`` once listening and then reads fault commands, one per
 line, on stdin: ``silent SECONDS``, ``reset``, ``estop``, ``protective``,
-``release``, ``remote off``, ``remote on``, ``state`` (prints the emulated
-state as JSON) and ``quit``.
+``release``, ``script stop``, ``remote off``, ``remote on``, ``state``
+(prints the emulated state as JSON) and ``quit``.
 """
 
 from __future__ import annotations
@@ -50,10 +59,17 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from hardware.ur import rtde_wire as rw
+from hardware.ur.control_script import (
+    ControlScript,
+    ScriptRobot,
+    is_control_script,
+    register_offset,
+)
 
 __all__ = [
     "RTDE_PORT",
     "DASHBOARD_PORT",
+    "SCRIPT_PORTS",
     "RobotMode",
     "SafetyMode",
     "ControllerState",
@@ -63,6 +79,14 @@ __all__ = [
 
 RTDE_PORT = 30004
 DASHBOARD_PORT = 29999
+#: The serial number the dashboard reports (a UR10e's: year, model 5 = e-Series, type 5 = UR10).
+SERIAL_NUMBER = "20215500001"
+#: The primary and secondary client interfaces (ur_rtde sends its script to one of them).
+SCRIPT_PORTS = (30002, 30003)
+#: The controller's wrist force limit (N): the e-Series' factory safety configuration, normal mode.
+FORCE_LIMIT = 150.0
+#: The deceleration (rad/s^2 or m/s^2 along the path) when a program stops with the arm moving.
+PROGRAM_STOP_DECEL = 3.0
 #: The controller version reported (a UR10e on PolyScope 5.11).
 CONTROLLER_VERSION = (5, 11, 0, 108249)
 _MAX_HZ = 500.0
@@ -108,6 +132,8 @@ class ControllerState:
     tcp_force: tuple[float, ...] = (0.0,) * 6
     started: float = field(default_factory=time.monotonic)
     registers: dict[str, Any] = field(default_factory=dict)
+    #: when each input register was last written by a client (monotonic s): the RTDE watchdog's view
+    stamps: dict[str, float] = field(default_factory=dict)
     lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
 
     def values(self, names: list[str], types: list[str]) -> list[Any]:
@@ -165,16 +191,33 @@ class ControllerEmulator:
     share ur_rtde's fixed ports.
     """
 
-    def __init__(self, host: str, state: ControllerState | None = None) -> None:
-        """Bind both servers (OSError if the ports are taken on ``host``)."""
+    def __init__(
+        self,
+        host: str,
+        state: ControllerState | None = None,
+        robot: ScriptRobot | None = None,
+        *,
+        force_limit: float = FORCE_LIMIT,
+    ) -> None:
+        """Bind the servers (OSError if the ports are taken on ``host``).
+
+        ``robot`` is the arm ur_rtde's control script commands; without one the
+        script port accepts the script but the program does not start.
+        """
         self.host = host
         self.state = state or ControllerState()
+        self.robot = robot
+        self.force_limit = float(force_limit)
+        self.script: ControlScript | None = None
+        self._script_text: str | None = None
+        self._script_lock = threading.Lock()
         self._silent_until = 0.0
         self._stop = threading.Event()
         self._conns: set[socket.socket] = set()
         self._conns_lock = threading.Lock()
         self._input_owner: dict[str, int] = {}  # guarded by _conns_lock
         self._servers = [self._listen(RTDE_PORT), self._listen(DASHBOARD_PORT)]
+        self._script_servers = [self._listen(port) for port in SCRIPT_PORTS]
         self._threads: list[threading.Thread] = []
 
     def _listen(self, port: int) -> socket.socket:
@@ -188,17 +231,22 @@ class ControllerEmulator:
     # ------------------------------------------------------------------ lifecycle
 
     def start(self) -> None:
-        """Accept connections in background threads."""
-        for server, handler in zip(self._servers, (self._rtde, self._dashboard), strict=True):
+        """Accept connections and run the control script's cycles in background threads."""
+        handlers = [(self._servers[0], self._rtde), (self._servers[1], self._dashboard)]
+        handlers += [(server, self._script_port) for server in self._script_servers]
+        for server, handler in handlers:
             t = threading.Thread(target=self._accept, args=(server, handler), daemon=True)
             t.start()
             self._threads.append(t)
+        t = threading.Thread(target=self._run_program, daemon=True)
+        t.start()
+        self._threads.append(t)
 
     def close(self) -> None:
         """Stop serving and close every connection."""
         self._stop.set()
         self.reset()
-        for s in self._servers:
+        for s in self._servers + self._script_servers:
             s.close()
 
     def _accept(self, server: socket.socket, handler: Callable[[socket.socket], None]) -> None:
@@ -239,14 +287,16 @@ class ControllerEmulator:
         if word == "reset":
             self.reset()
             return "connections reset"
+        if word == "estop":
+            self.safety_stop(SafetyMode.ROBOT_EMERGENCY_STOP, "emergency stop")
+            return "emergency stop"
+        if word == "protective":
+            self.safety_stop(SafetyMode.PROTECTIVE_STOP, "protective stop")
+            return "protective stop"
+        if word == "script" and rest == ["stop"]:
+            self.end_program("the control script was stopped")
+            return "control script stopped"
         with st.lock:
-            if word == "estop":
-                st.safety_mode, st.robot_mode = SafetyMode.ROBOT_EMERGENCY_STOP, RobotMode.IDLE
-                st.program_running = False
-                return "emergency stop"
-            if word == "protective":
-                st.safety_mode, st.program_running = SafetyMode.PROTECTIVE_STOP, False
-                return "protective stop"
             if word == "release":
                 st.safety_mode, st.robot_mode = SafetyMode.NORMAL, RobotMode.RUNNING
                 return "released"
@@ -254,6 +304,33 @@ class ControllerEmulator:
                 st.remote_control = bool(rest) and rest[0] == "on"
                 return f"remote control {'on' if st.remote_control else 'off'}"
         raise ValueError(f"unknown fault command {command!r}")
+
+    def safety_stop(self, mode: int, why: str) -> None:
+        """A protective or emergency stop: the arm halts at once and the program stops."""
+        if self.robot is not None:
+            self.robot.halt()
+        with self.state.lock:
+            self.state.safety_mode = mode
+            if mode == SafetyMode.ROBOT_EMERGENCY_STOP:
+                self.state.robot_mode = RobotMode.IDLE
+        self.end_program(why)
+
+    def end_program(self, why: str) -> None:
+        """Stop the running program; the arm decelerates to rest."""
+        with self._script_lock:
+            script = self.script
+        if script is not None:
+            script.end(why)  # its on_end stops the arm and clears program_running
+        else:
+            with self.state.lock:
+                self.state.program_running = False
+
+    def _program_ended(self, why: str) -> None:
+        if self.robot is not None:
+            self.robot.stop(PROGRAM_STOP_DECEL)
+        with self.state.lock:
+            self.state.program_running = False
+        print(f"controller: program stopped: {why}", file=sys.stderr, flush=True)
 
     def reset(self) -> None:
         """Reset every open connection (a TCP reset, as a controller reboot gives)."""
@@ -313,7 +390,7 @@ class ControllerEmulator:
                         taken = self._input_owner.get(n) not in (None, id(conn))
                         types.append("NOT_FOUND" if t is None else "IN_USE" if taken else t)
                     if all(t in rw.FORMATS for t in types):
-                        rid = len(outputs) + len(inputs) + 1
+                        rid = len(inputs) + 1  # input recipes are numbered on their own
                         inputs[rid] = _Recipe(rid, names, types)
                         for n in names:
                             self._input_owner[n] = id(conn)
@@ -327,8 +404,10 @@ class ControllerEmulator:
             elif kind == rw.Package.DATA_PACKAGE and body and body[0] in inputs:
                 r = inputs[body[0]]
                 values = rw.decode(r.types, body[1:])
+                now = time.monotonic()
                 with self.state.lock:
                     self.state.registers.update(zip(r.names, values, strict=True))
+                    self.state.stamps.update(dict.fromkeys(r.names, now))
 
     def _stream(
         self,
@@ -360,6 +439,74 @@ class ControllerEmulator:
                 time.sleep(max(0.0, min(wake - time.monotonic(), 0.01)))
         except OSError:
             pass
+
+    # ------------------------------------------------------------------ script interface
+
+    def _script_port(self, conn: socket.socket) -> None:
+        """Receive programs; ur_rtde's control script starts running once it is complete."""
+        buf = ""
+        while not self._stop.is_set():
+            chunk = conn.recv(65536)
+            if not chunk:
+                return
+            buf += chunk.decode(errors="replace")
+            if "NODE_CONTROL_LOOP_ENDS" in buf and buf.rstrip().endswith("end"):
+                self.load_program(buf)
+                buf = ""
+
+    def load_program(self, text: str) -> None:
+        """Start a program sent to the script port (it replaces the running one)."""
+        if not is_control_script(text):
+            print(
+                "controller: a program other than ur_rtde's control script was sent; "
+                "the emulator runs only that one",
+                file=sys.stderr,
+                flush=True,
+            )
+            return
+        with self.state.lock:
+            safe = self.state.safety_mode == SafetyMode.NORMAL
+            running = self.state.robot_mode == RobotMode.RUNNING
+        if not (safe and running) or self.robot is None:
+            return  # the controller does not start a program in a stop or without an arm
+        self.end_program("replaced by a new program")
+        script = ControlScript(
+            self.state.registers,
+            self.state.lock,
+            self.robot,
+            offset=register_offset(text),
+            input_stamp=self.state.stamps.get,
+            on_end=self._program_ended,
+        )
+        with self._script_lock:
+            self.script, self._script_text = script, text
+        with self.state.lock:
+            self.state.program_running = True
+
+    def _run_program(self) -> None:
+        """The controller's 500 Hz cycle: the force limit, then one step of the program."""
+        period = 1.0 / _MAX_HZ
+        next_t = time.monotonic()
+        while not self._stop.is_set():
+            with self.state.lock:
+                force = self.state.tcp_force[:3]
+                normal = self.state.safety_mode == SafetyMode.NORMAL
+            magnitude = sum(f * f for f in force) ** 0.5
+            if normal and magnitude > self.force_limit:
+                self.safety_stop(
+                    SafetyMode.PROTECTIVE_STOP,
+                    f"protective stop: the wrist force {magnitude:.0f} N exceeds {self.force_limit:g} N",
+                )
+            with self._script_lock:
+                script = self.script
+            if script is not None and script.ended is None:
+                script.step()
+            next_t += period
+            delay = next_t - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            else:
+                next_t = time.monotonic()
 
     # ------------------------------------------------------------------ dashboard
 
@@ -423,19 +570,30 @@ class ControllerEmulator:
                     return "Cannot unlock protective stop until 5s after occurrence. Always inspect cause of protective stop before unlocking"
                 st.safety_mode = SafetyMode.NORMAL
                 return "Protective stop releasing"
+            if c == "get serial number":
+                return SERIAL_NUMBER
+            if c == "get robot model":
+                return "UR10"
+            if c == "get loaded program":
+                return "Loaded program: <unnamed>" if self._script_text else "No program loaded"
+            if c == "get operational mode":
+                return "NONE"
             if c == "close popup":
                 return "closing popup"
             if c == "close safety popup":
                 return "closing safety popup"
             if c == "play":
-                st.program_running = True
+                if self._script_text is None:
+                    return "Failed to execute: play"
+                threading.Thread(
+                    target=self.load_program, args=(self._script_text,), daemon=True
+                ).start()
                 return "Starting program"
-            if c == "stop":
-                st.program_running = False
-                return "Stopped"
-            if c == "pause":
-                st.program_running = False
-                return "Pausing program"
+            if c in ("stop", "pause"):
+                threading.Thread(
+                    target=self.end_program, args=(f"dashboard: {c}",), daemon=True
+                ).start()
+                return "Stopped" if c == "stop" else "Pausing program"
             if c == "quit":
                 return "Disconnected"
         return f"could not understand: '{command}'"
@@ -444,12 +602,13 @@ class ControllerEmulator:
 # --------------------------------------------------------------------------- the simulated arm
 
 
-def _sample_sim(rig: Any, state: ControllerState) -> None:
-    """Copy the simulated arm's joints, TCP and wrist wrench into the controller's state."""
+def _sample_sim(rig: Any, state: ControllerState, robot: Any = None) -> None:
+    """Copy the simulated arm's joints, TCP (the controller's active one) and wrist wrench."""
     arm = rig.raw_arm
-    q = tuple(float(v) for v in arm.joint_positions())
+    qa = arm.joint_positions()
+    q = tuple(float(v) for v in qa)
     qd = tuple(float(v) for v in arm.joint_velocities())
-    pose = tuple(arm.tcp_pose().to_ur())
+    pose = tuple(robot.tcp_pose(qa)) if robot is not None else tuple(arm.tcp_pose().to_ur())
     w = rig.ft.wrench()
     force = tuple(float(v) for v in (*w.force, *w.torque))
     with state.lock:
@@ -461,9 +620,12 @@ def run_sim(
     rig: Any,
     stop: threading.Event,
     lock: threading.Lock | None = None,
-    dt: float = 0.02,
+    dt: float = 1.0 / 150.0,
 ) -> None:
     """Step the simulation in real time, ``dt`` at a time, and publish its state, until ``stop``.
+
+    The default ``dt`` is one physics substep (150 Hz): the controller's data
+    packages go out at up to 500 Hz, the state in them changes at 150 Hz.
 
     ``lock``, held while stepping, is shared with the rig's other users (PyBullet is not
     thread-safe).
@@ -473,7 +635,7 @@ def run_sim(
     while not stop.is_set():
         with lock:
             rig.advance(dt)
-            _sample_sim(rig, emulator.state)
+            _sample_sim(rig, emulator.state, emulator.robot)
         next_t += dt
         time.sleep(max(0.0, next_t - time.monotonic()))
         if time.monotonic() - next_t > 1.0:  # fell behind (a slow machine): do not race
@@ -487,13 +649,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--scene", default=None, help="scene file (default: the default scene)")
     args = ap.parse_args(argv)
     from hardware.sim import Scene, SimRig, load_scene
+    from hardware.ur.sim_robot import SimRobot
 
     scene = load_scene(args.scene) if args.scene else Scene.default()
-    rig = SimRig(scene)
-    emulator = ControllerEmulator(args.host)
-    _sample_sim(rig, emulator.state)
+    rig = SimRig(scene, limits=None)  # the robot itself: the safety envelope is the client's
+    lock = threading.Lock()
+    emulator = ControllerEmulator(args.host, robot=SimRobot(rig, lock))
+    _sample_sim(rig, emulator.state, emulator.robot)
     stop = threading.Event()
-    stepper = threading.Thread(target=run_sim, args=(emulator, rig, stop), daemon=True)
+    stepper = threading.Thread(target=run_sim, args=(emulator, rig, stop, lock), daemon=True)
     stepper.start()
     emulator.start()
     print(f"ready {args.host}", flush=True)
@@ -509,8 +673,11 @@ def main(argv: list[str] | None = None) -> int:
                     snap = {
                         "robot_mode": st.robot_mode,
                         "safety_mode": st.safety_mode,
+                        "program_running": st.program_running,
                         "q": st.q,
+                        "qd": st.qd,
                         "tcp_pose": st.tcp_pose,
+                        "tcp_force": st.tcp_force,
                     }
                 print(json.dumps(snap), flush=True)
                 continue

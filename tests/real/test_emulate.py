@@ -14,6 +14,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 pytest.importorskip("rtde_receive")
@@ -86,3 +87,124 @@ def test_check_rig_reads_all_three_emulated_devices(tmp_path: Path) -> None:
     finally:
         if emu.poll() is None:
             emu.kill()
+
+
+class _RigEmulator:
+    """``bt-blind emulate`` on a config of this test's own; stdin commands."""
+
+    def __init__(self, tmp_path: Path, *args: str) -> None:
+        self.config, self.host = _config(tmp_path)
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "bt_blind", "emulate", "--config", str(self.config), *args],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.DEVNULL,
+            text=True,
+            cwd=ROOT,
+        )
+        ready = self.proc.stdout.readline()
+        assert ready.startswith("ready:"), ready
+
+    def say(self, command: str) -> str:
+        self.proc.stdin.write(command + "\n")
+        self.proc.stdin.flush()
+        return self.proc.stdout.readline().strip()
+
+    def close(self) -> dict:
+        """Quit; the ground truth it printed."""
+        try:
+            out = self.proc.communicate("quit\n", timeout=20)[0]
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            return {}
+        return json.loads(out.split("truth: ", 1)[1])
+
+
+def _run(
+    config: Path, tree: str, log: Path, *extra: str, timeout: float = 150.0
+) -> subprocess.Popen:
+    return subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "bt_blind",
+            "run",
+            tree,
+            "--rig",
+            "real",
+            "--config",
+            str(config),
+            "--log",
+            str(log),
+            *extra,
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=ROOT,
+    )
+
+
+def test_a_tree_runs_end_to_end_through_the_drivers(tmp_path: Path) -> None:
+    """One descent and the F/T localization of the default can, through ur_rtde, pymodbus and UDP."""
+    emu = _RigEmulator(tmp_path)
+    truth: dict = {}
+    try:
+        log = tmp_path / "run.jsonl"
+        p = _run(emu.config, "examples/localize_only", log, "--set", "pan_deg=0")
+        out, err = p.communicate(timeout=150)
+        events = [
+            (round(e["t"], 2), e["kind"], e["message"])
+            for line in log.read_text().splitlines()
+            for e in json.loads(line).get("events", [])
+        ]
+        assert p.returncode == 0, (out, err, events[:4])
+    finally:
+        truth = emu.close()
+    rows = [json.loads(line) for line in log.read_text().splitlines()]
+    versions = rows[0]["versions"]
+    assert versions["ur-rtde"] and versions["pymodbus"]
+    assert rows[0]["rig"]["rig"] == "real"
+    found = [
+        e["data"] for r in rows for e in r.get("events", []) if e["kind"] == "object_localized"
+    ]
+    assert found, "no centre estimate in the log"
+    can = truth["objects"][0]
+    # within the pipeline's own error for one probe pair (the simulated rig's is 2.2 cm here)
+    assert np.hypot(*np.subtract(found[-1]["center"][:2], can["xy"])) < 0.03
+
+
+@pytest.mark.parametrize(
+    ("fault", "device", "words"),
+    [
+        ("protective", "arm", "protective stop"),
+        ("script stop", "arm", "control script"),
+        ("skin stop", "skin", "skin stream stopped"),
+        ("gripper delay 1.5", "gripper at", "No response"),
+    ],
+)
+def test_a_fault_mid_scan_stops_the_arm_and_exits_3(
+    tmp_path: Path, fault: str, device: str, words: str
+) -> None:
+    emu = _RigEmulator(tmp_path)
+    try:
+        log = tmp_path / "run.jsonl"
+        p = _run(emu.config, "clear_table", log)
+        time.sleep(8.0)  # connected and sweeping
+        assert p.poll() is None, p.communicate()
+        moving = np.max(np.abs(json.loads(emu.say("state"))["qd"]))
+        assert moving > 0.01  # the arm was moving when the fault came
+        emu.say(fault)
+        out, err = p.communicate(timeout=30)
+        t_exit = time.monotonic()
+        assert p.returncode == 3, (out, err)
+        lines = [line for line in err.strip().splitlines() if line.startswith("bt-blind")]
+        assert len(lines) == 1 and f"rig fault: {device}" in lines[0] and words in lines[0], err
+        assert "Traceback" not in err
+        while time.monotonic() - t_exit < 2.0:  # at rest within the controller's stopping time
+            if np.max(np.abs(json.loads(emu.say("state"))["qd"])) < 0.01:
+                break
+            time.sleep(0.05)
+        assert np.max(np.abs(json.loads(emu.say("state"))["qd"])) < 0.01
+    finally:
+        emu.close()

@@ -1,0 +1,79 @@
+"""The emulated UR controller in a process of its own, for the wire tests.
+
+ur_rtde's constructors hold the GIL, so the emulator cannot share the test's
+process; each one binds a loopback address of its own (127.0.0.0/8 is all
+loopback), so tests run side by side on ur_rtde's fixed ports.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import random
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Iterator
+from typing import Any
+
+import pytest
+
+
+class URControllerProcess:
+    """``python -m hardware.ur.controller_emulator`` on a fresh loopback address; stdin commands."""
+
+    def __init__(self) -> None:
+        self.host = f"127.{random.randint(2, 250)}.{os.getpid() % 250 + 1}.{random.randint(2, 250)}"
+        self.log = tempfile.TemporaryFile(mode="w+")
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "hardware.ur.controller_emulator", "--host", self.host],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=self.log,
+            text=True,
+        )
+        deadline = time.monotonic() + 60.0
+        while time.monotonic() < deadline:
+            line = self.proc.stdout.readline()
+            if line.startswith("ready"):
+                return
+            if not line and self.proc.poll() is not None:
+                break
+        raise RuntimeError("the emulator did not start")
+
+    def say(self, command: str) -> str:
+        """Send one stdin command; its one-line answer."""
+        self.proc.stdin.write(command + "\n")
+        self.proc.stdin.flush()
+        return self.proc.stdout.readline().strip()
+
+    def messages(self) -> str:
+        """What the controller printed on stderr so far (program stops and their reasons)."""
+        self.log.flush()
+        self.log.seek(0)
+        return self.log.read()
+
+    def close(self) -> None:
+        """Quit the emulator (kill it if it does not quit)."""
+        try:
+            self.proc.stdin.write("quit\n")
+            self.proc.stdin.flush()
+            self.proc.wait(timeout=10)
+        except (OSError, subprocess.TimeoutExpired):
+            self.proc.kill()
+        self.log.close()
+
+    def state(self) -> dict[str, Any]:
+        """The emulated controller's state (``state`` on stdin)."""
+        return json.loads(self.say("state"))
+
+
+@pytest.fixture
+def ur_emulator() -> Iterator[URControllerProcess]:
+    """An emulated UR controller over the simulated default scene."""
+    emu = URControllerProcess()
+    try:
+        yield emu
+    finally:
+        emu.close()

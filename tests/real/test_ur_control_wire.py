@@ -1,0 +1,184 @@
+"""ur_rtde's own RTDEControlInterface against the emulated controller: motion, kinematics, faults.
+
+The client uploads its control script to the emulator's script port and drives
+it through RTDE registers, as on a robot; the emulated arm is the simulated
+UR10e. Each test has an emulator of its own (:mod:`tests.real.emulators`).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+rtde_control = pytest.importorskip("rtde_control")
+rtde_receive = pytest.importorskip("rtde_receive")
+
+from hardware import kinematics as kin  # noqa: E402
+from hardware.ur.sim_robot import matrix_ur_pose, ur_pose_matrix  # noqa: E402
+from tests.real.emulators import URControllerProcess  # noqa: E402
+
+TCP = [0.0, 0.0, 0.215, 0.0, 0.0, 0.0]
+
+
+def _connect(host: str) -> tuple:
+    receive = rtde_receive.RTDEReceiveInterface(host, 125.0)
+    control = rtde_control.RTDEControlInterface(host, 125.0)
+    return control, receive
+
+
+def _at_rest(receive, within: float) -> bool:
+    """Whether the joints come to rest (every speed under 1e-3 rad/s) within ``within`` s."""
+    deadline = time.monotonic() + within
+    while time.monotonic() < deadline:
+        if float(np.max(np.abs(receive.getActualQd()))) < 1e-3:
+            return True
+        time.sleep(0.01)
+    return False
+
+
+def test_control_interface_moves_the_arm_and_answers_kinematics(
+    ur_emulator: URControllerProcess,
+) -> None:
+    control, receive = _connect(ur_emulator.host)
+    try:
+        assert control.isConnected() and control.isProgramRunning()
+        assert control.setTcp(TCP) and control.setPayload(1.25, [])
+        time.sleep(0.05)  # the next state published (the simulation steps at 150 Hz)
+        start = receive.getActualTCPPose()
+        # the reported TCP is the one the client set: 215 mm beyond the flange
+        flange = ur_pose_matrix(start) @ np.linalg.inv(ur_pose_matrix(TCP))
+        assert np.allclose(kin.fk(np.array(receive.getActualQ())), flange, atol=1e-6)
+
+        target = list(start)
+        target[0] += 0.05
+        target[2] -= 0.08
+        q = control.getInverseKinematics(target, receive.getActualQ(), 1e-6, 1e-6)
+        assert np.allclose(
+            matrix_ur_pose(kin.fk(np.array(q)) @ ur_pose_matrix(TCP))[:3], target[:3], atol=1e-6
+        )
+        assert control.getInverseKinematicsHasSolution(target, receive.getActualQ(), 1e-6, 1e-6)
+        assert not control.getInverseKinematicsHasSolution(
+            [3.0, 0.0, 0.5, *start[3:]], receive.getActualQ(), 1e-6, 1e-6
+        )
+
+        assert control.moveL(target, 0.2, 0.8, False)  # synchronous: returns at the target
+        assert np.linalg.norm(np.subtract(receive.getActualTCPPose()[:3], target[:3])) < 1e-3
+
+        q_goal = list(receive.getActualQ())
+        q_goal[0] += 0.2
+        assert control.moveJ(q_goal, 0.8, 1.5, False)
+        assert np.max(np.abs(np.subtract(receive.getActualQ(), q_goal))) < 3e-3
+
+        assert control.zeroFtSensor()
+        assert np.linalg.norm(receive.getActualTCPForce()[:3]) < 5.0
+    finally:
+        control.disconnect()
+        receive.disconnect()
+
+
+def test_async_moves_report_progress_and_stop_on_stopl(ur_emulator: URControllerProcess) -> None:
+    control, receive = _connect(ur_emulator.host)
+    try:
+        before = control.getAsyncOperationProgress()
+        assert before < 0  # nothing running
+        start = receive.getActualTCPPose()
+        target = list(start)
+        target[1] += 0.3
+        assert control.moveL(target, 0.1, 0.5, True)  # returns at once
+        time.sleep(0.3)
+        assert control.getAsyncOperationProgress() >= 0  # running
+        control.stopL(2.0, False)  # synchronous: returns once the arm is at rest
+        assert float(np.max(np.abs(receive.getActualQd()))) < 0.02
+        after = control.getAsyncOperationProgress()
+        assert after < 0 and after != before  # a new operation ended
+        assert _at_rest(receive, 0.2)
+        moved = np.linalg.norm(np.subtract(receive.getActualTCPPose()[:3], start[:3]))
+        assert 0.005 < moved < 0.25  # stopped on the way
+    finally:
+        control.disconnect()
+        receive.disconnect()
+
+
+def test_the_robot_stops_when_the_watchdog_is_not_kicked(ur_emulator: URControllerProcess) -> None:
+    control, receive = _connect(ur_emulator.host)
+    try:
+        assert control.setWatchdog(4.0)
+        target = list(receive.getActualQ())
+        target[0] += 1.0
+        assert control.moveJ(target, 0.5, 1.0, True)
+        for _ in range(10):  # kicked: the program runs on
+            control.kickWatchdog()
+            time.sleep(0.05)
+        assert control.isProgramRunning()
+        t_last_kick = time.monotonic()
+        while control.isProgramRunning() and time.monotonic() - t_last_kick < 2.0:
+            time.sleep(0.01)
+        assert not control.isProgramRunning()
+        assert time.monotonic() - t_last_kick < 0.25 + 0.1  # 1 / 4 Hz, and a cycle or two
+        assert _at_rest(receive, 1.0)
+        assert abs(receive.getActualQ()[0] - target[0]) > 0.2  # it did not go on to the target
+        assert "RTDE watchdog" in ur_emulator.messages()
+        assert not control.moveJ(target, 0.5, 1.0, True)  # no program: commands fail
+    finally:
+        control.disconnect()
+        receive.disconnect()
+
+
+@pytest.mark.parametrize(
+    ("fault", "safety_mode"), [("protective", 3), ("estop", 7), ("script stop", 1)]
+)
+def test_a_fault_mid_motion_leaves_the_arm_at_rest(
+    ur_emulator: URControllerProcess, fault: str, safety_mode: int
+) -> None:
+    control, receive = _connect(ur_emulator.host)
+    try:
+        target = list(receive.getActualTCPPose())
+        target[1] += 0.3
+        assert control.moveL(target, 0.1, 0.5, True)
+        time.sleep(0.3)
+        ur_emulator.say(fault)
+        assert _at_rest(receive, 1.0)
+        assert receive.getSafetyMode() == safety_mode
+        assert not control.isProgramRunning()
+        assert receive.isProtectiveStopped() == (fault == "protective")
+        assert receive.isEmergencyStopped() == (fault == "estop")
+        assert not control.moveL(target, 0.1, 0.5, True)
+    finally:
+        control.disconnect()
+        receive.disconnect()
+
+
+def test_pushing_into_the_table_ends_in_a_protective_stop(ur_emulator: URControllerProcess) -> None:
+    control, receive = _connect(ur_emulator.host)
+    try:
+        assert control.setTcp(TCP) and control.zeroFtSensor()
+        pose = list(receive.getActualTCPPose())
+        pose[0], pose[1] = 0.35, 0.45  # clear of the can
+        assert control.moveL(pose, 0.25, 1.0, False)
+        down = list(pose)
+        down[2] = -0.05  # 5 cm into the table
+        assert control.moveL(down, 0.05, 0.5, True)
+        deadline = time.monotonic() + 20.0
+        while not receive.isProtectiveStopped() and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert receive.isProtectiveStopped()
+        time.sleep(0.2)
+        # held against the table: the contact makes the wrist joints jitter, the TCP stays put
+        held = receive.getActualTCPPose()[:3]
+        time.sleep(0.5)
+        assert np.linalg.norm(np.subtract(receive.getActualTCPPose()[:3], held)) < 2e-3
+        assert receive.getActualTCPPose()[2] > -0.01  # it did not go on into the table
+        assert "exceeds 150 N" in ur_emulator.messages()
+    finally:
+        control.disconnect()
+        receive.disconnect()
+
+
+def test_the_control_interface_refuses_a_robot_in_local_control(
+    ur_emulator: URControllerProcess,
+) -> None:
+    ur_emulator.say("remote off")
+    with pytest.raises(RuntimeError, match="remote control"):
+        rtde_control.RTDEControlInterface(ur_emulator.host, 125.0)
