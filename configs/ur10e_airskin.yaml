@@ -17,8 +17,8 @@ robot:
   tcp_offset: [0.0, 0.0, 0.215, 0.0, 0.0, 0.0]  # flange -> fingertip centre (UR pose, m / rad)
   payload: 1.25                 # kg: RG6 with quick changer
   watchdog_hz: 4                # robot-side RTDE watchdog: the controller stops the program if not kicked
-  #                             # this often (250 ms: above the longest control cycle measured, 124 ms, and
-  #                             # below the host watchdog's 0.5 s)
+  #                             # this often (250 ms: above the longest control cycle of a clear_table
+  #                             # run through the emulator, 0.18 s, and below the host watchdog's 0.5 s)
 
 gripper:
   ip: 192.168.1.1               # OnRobot Compute Box
