@@ -181,17 +181,7 @@ class RigEmulator:
         if words == ["truth"]:
             return json.dumps(self.truth())
         if words == ["state"]:
-            st = self.ur.state
-            with st.lock:
-                snap = {
-                    "robot_mode": st.robot_mode,
-                    "safety_mode": st.safety_mode,
-                    "program_running": st.program_running,
-                    "q": st.q,
-                    "qd": st.qd,
-                    "tcp_pose": st.tcp_pose,
-                }
-            return json.dumps(snap)
+            return json.dumps(self.ur.state.snapshot())
         return self.ur.fault(line)
 
     def describe(self) -> str:

@@ -136,6 +136,19 @@ class ControllerState:
     stamps: dict[str, float] = field(default_factory=dict)
     lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
 
+    def snapshot(self) -> dict[str, Any]:
+        """Modes, program state, joints, TCP and wrench as plain JSON values (takes the lock)."""
+        with self.lock:
+            return {
+                "robot_mode": self.robot_mode,
+                "safety_mode": self.safety_mode,
+                "program_running": self.program_running,
+                "q": self.q,
+                "qd": self.qd,
+                "tcp_pose": self.tcp_pose,
+                "tcp_force": self.tcp_force,
+            }
+
     def values(self, names: list[str], types: list[str]) -> list[Any]:
         """The current values of RTDE output variables of the given types (lock held)."""
         now = self._known()
@@ -668,17 +681,7 @@ def main(argv: list[str] | None = None) -> int:
             if line.strip() == "quit":
                 break
             if line.strip() == "state":
-                with emulator.state.lock:
-                    st = emulator.state
-                    snap = {
-                        "robot_mode": st.robot_mode,
-                        "safety_mode": st.safety_mode,
-                        "program_running": st.program_running,
-                        "q": st.q,
-                        "qd": st.qd,
-                        "tcp_pose": st.tcp_pose,
-                        "tcp_force": st.tcp_force,
-                    }
+                snap = emulator.state.snapshot()
                 print(json.dumps(snap), flush=True)
                 continue
             try:
