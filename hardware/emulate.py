@@ -57,24 +57,16 @@ class SimFingers(RGRegisterModel):
         self.rig_lock = lock
         self.update()
 
-    def command(self, control: int, force_reg: int, width_reg: int) -> None:
-        """A write of the control register: grip (with or without the offset) or stop."""
-        self.update()
-        self.commands.append((control, force_reg, width_reg))
-        if self.safety_bits:
-            return
-        if control == 0x0008:  # stop
-            with self.rig_lock:
-                self.rig.gripper.stop()
-            return
-        if control not in (0x0001, 0x0010) or self.busy:  # a grip while busy is ignored
-            return
-        width = width_reg / 10000.0 + (2.0 * self.fingertip_offset if control == 0x0010 else 0.0)
-        self.target = min(max(width, 0.0), self.max_width)
-        self.force = min(force_reg / 10.0, self.max_force)
+    def start_jaws(self) -> None:
+        """Move the simulated jaws to the target width between the fingertips."""
         with self.rig_lock:
             self.rig.gripper.move(self.width_at(self.target), self.force)
-            self.busy = True
+        self.busy = True  # until the simulated gripper's state says otherwise
+
+    def stop_jaws(self) -> None:
+        """Hold the simulated jaws where they are."""
+        with self.rig_lock:
+            self.rig.gripper.stop()
 
     def update(self, now: float | None = None) -> None:
         """Read the simulated jaws."""

@@ -102,8 +102,7 @@ class RGRegisterModel:
         if self.safety_bits:
             return
         if control == _STOP:
-            self.target = self.width
-            self.busy = False
+            self.stop_jaws()
             return
         if control not in (_GRIP, _GRIP_WITH_OFFSET) or self.busy:
             return
@@ -112,8 +111,17 @@ class RGRegisterModel:
             w += 2.0 * self.fingertip_offset
         self.target = min(max(w, 0.0), self.max_width)
         self.force = min(force_reg / 10.0, self.max_force)
+        self.start_jaws()
+
+    def start_jaws(self) -> None:
+        """Start the jaws towards :attr:`target` with :attr:`force` (a grip command's effect)."""
         self.grip = False
         self.busy = abs(self.target - self.width) > 1e-6
+
+    def stop_jaws(self) -> None:
+        """Halt the jaws where they are (the stop command's effect)."""
+        self.target = self.width
+        self.busy = False
 
     def update(self, now: float | None = None) -> None:
         """Move the jaws to time ``now``."""

@@ -46,6 +46,7 @@ class SimRobot:
         self.lock = lock
         self._sim_tool = TOOL  # the simulated arm's own TCP (between the fingertips)
         self._tcp = np.eye(4)  # the controller's active TCP: the flange until set_tcp
+        self._tcp_inv = np.eye(4)
         self._tcp_pose = [0.0] * 6
         self.payload = (0.0, [0.0, 0.0, 0.0])
 
@@ -54,6 +55,7 @@ class SimRobot:
     def set_tcp(self, pose: list[float]) -> None:
         """``set_tcp``: the flange-to-TCP transform poses are given in from now on."""
         self._tcp = ur_pose_matrix(pose)
+        self._tcp_inv = np.linalg.inv(self._tcp)
         self._tcp_pose = [float(v) for v in pose]
 
     def tcp_offset(self) -> list[float]:
@@ -65,7 +67,7 @@ class SimRobot:
         self.payload = (float(mass), [float(v) for v in cog])
 
     def _sim_target(self, pose: list[float]) -> Pose:
-        T = ur_pose_matrix(pose) @ np.linalg.inv(self._tcp) @ self._sim_tool
+        T = ur_pose_matrix(pose) @ self._tcp_inv @ self._sim_tool
         pos, quat = kin.matrix_to_pose(T)
         return Pose(tuple(float(v) for v in pos), tuple(float(v) for v in quat))
 
@@ -129,7 +131,7 @@ class SimRobot:
             with self.lock:
                 q_near = self.rig.raw_arm.joint_positions().tolist()
         try:
-            T = ur_pose_matrix(pose) @ np.linalg.inv(self._tcp)
+            T = ur_pose_matrix(pose) @ self._tcp_inv
         except ValueError:
             return None
         q = kin.ik(T, q_near=np.asarray(q_near, dtype=float))

@@ -45,50 +45,6 @@ def _check_rig(config: Path, *extra: str) -> tuple[int, dict]:
     return p.returncode, json.loads(p.stdout.strip().splitlines()[-1])
 
 
-def test_check_rig_reads_all_three_emulated_devices(tmp_path: Path) -> None:
-    config, host = _config(tmp_path)
-    emu = subprocess.Popen(
-        [sys.executable, "-m", "bt_blind", "emulate", "--config", str(config)],
-        stdin=subprocess.PIPE,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.DEVNULL,
-        text=True,
-        cwd=ROOT,
-    )
-    try:
-        ready = emu.stdout.readline()
-        assert ready.startswith("ready:") and host in ready, ready
-        rc, report = _check_rig(config)
-        parts = report["parts"]
-        assert rc == 0 and report["ok"], report
-        assert parts["robot"]["robot_mode"] == 7 and parts["robot"]["safety_mode"] == 1
-        assert len(parts["robot"]["q"]) == 6
-        assert parts["gripper"]["width_m"] > 0.1 and not parts["gripper"]["busy"]
-        assert len(parts["skin"]["pads"]) == 10
-        assert parts["skin"]["rate_hz"] == pytest.approx(30.0, rel=0.25), parts["skin"]
-        # Faults at the wire: the skin falls silent, the robot is emergency-stopped.
-        for command in ("skin stop", "estop"):
-            emu.stdin.write(command + "\n")
-            emu.stdin.flush()
-            assert emu.stdout.readline().strip()
-        time.sleep(0.3)
-        rc, report = _check_rig(config)
-        assert rc == 3 and not report["parts"]["skin"]["ok"], report
-        assert (
-            "skin" in report["parts"]["skin"]["error"]
-            or "datagram" in report["parts"]["skin"]["error"]
-        )
-        assert report["parts"]["robot"]["emergency_stop"] is True
-        emu.stdin.write("quit\n")
-        emu.stdin.flush()
-        out = emu.communicate(timeout=20)[0]
-        truth = json.loads(out.split("truth: ", 1)[1])
-        assert truth["objects_total"] == 1 and truth["objects"][0]["type"] == "can"
-    finally:
-        if emu.poll() is None:
-            emu.kill()
-
-
 class _RigEmulator:
     """``bt-blind emulate`` on a config of this test's own; stdin commands."""
 
@@ -102,8 +58,8 @@ class _RigEmulator:
             text=True,
             cwd=ROOT,
         )
-        ready = self.proc.stdout.readline()
-        assert ready.startswith("ready:"), ready
+        self.ready = self.proc.stdout.readline()
+        assert self.ready.startswith("ready:"), self.ready
 
     def say(self, command: str) -> str:
         self.proc.stdin.write(command + "\n")
@@ -118,6 +74,34 @@ class _RigEmulator:
             self.proc.kill()
             return {}
         return json.loads(out.split("truth: ", 1)[1])
+
+
+def test_check_rig_reads_all_three_emulated_devices(tmp_path: Path) -> None:
+    emu = _RigEmulator(tmp_path)
+    try:
+        assert emu.host in emu.ready
+        rc, report = _check_rig(emu.config)
+        parts = report["parts"]
+        assert rc == 0 and report["ok"], report
+        assert parts["robot"]["robot_mode"] == 7 and parts["robot"]["safety_mode"] == 1
+        assert len(parts["robot"]["q"]) == 6
+        assert parts["gripper"]["width_m"] > 0.1 and not parts["gripper"]["busy"]
+        assert len(parts["skin"]["pads"]) == 10
+        assert parts["skin"]["rate_hz"] == pytest.approx(30.0, rel=0.25), parts["skin"]
+        # Faults at the wire: the skin falls silent, the robot is emergency-stopped.
+        for command in ("skin stop", "estop"):
+            assert emu.say(command)
+        time.sleep(0.3)
+        rc, report = _check_rig(emu.config)
+        assert rc == 3 and not report["parts"]["skin"]["ok"], report
+        assert (
+            "skin" in report["parts"]["skin"]["error"]
+            or "datagram" in report["parts"]["skin"]["error"]
+        )
+        assert report["parts"]["robot"]["emergency_stop"] is True
+    finally:
+        truth = emu.close()
+    assert truth["objects_total"] == 1 and truth["objects"][0]["type"] == "can"
 
 
 def _run(
