@@ -210,6 +210,11 @@ class ProbeLineParams(LeaveProbedObjectParams):
     stop_on_contact: bool = _doc(
         False, "A contact ends the round: the lines left in the queue are dropped (the search)."
     )
+    plan_tolerance: float = _doc(
+        0.01,
+        "A line whose moves to its start the envelope ended further than this (m) from the "
+        "start or the probe height is not scanned.",
+    )
 
 
 class ProbeLine(DrivesArm):
@@ -218,7 +223,8 @@ class ProbeLine(DrivesArm):
     The line's record (start, direction, stop, hit, the F/T force direction)
     goes to the session and its strip into the run memory's free space. A
     descent that lands on something is queued again further out (twice at
-    most). SUCCESS after each line, whatever it met; FAILURE, without a failure
+    most); a line whose moves to its start the envelope ended short of it is
+    not scanned. SUCCESS after each line, whatever it met; FAILURE, without a failure
     event, when no line is left: the end of the tree's loop over the lines.
     """
 
@@ -321,22 +327,48 @@ class ProbeLine(DrivesArm):
                 label="down to probe height",
                 role=LegRole.PROBE_DOWN,
             ),
-            Leg(
-                Pose((end[0], end[1], s.probe_z), q),
-                p.scan_speed,
-                p.scan_accel,
-                guard=self._touched,
-                label="scan",
-                role=LegRole.SCAN,
-            ),
         ]
+        self.scan_leg = Leg(
+            Pose((end[0], end[1], s.probe_z), q),
+            p.scan_speed,
+            p.scan_accel,
+            guard=self._touched,
+            label="scan",
+            role=LegRole.SCAN,
+        )
+        self.scanning = False
         self.streak = 0
         self.streak_pose: Pose | None = None
         self.rest = RestNoise()
         self.cusum: PushCusum | None = None
         self.poses: deque[Pose] = deque(maxlen=128)
         self.heading = geo.unit(end - start)
+        self.scan_path: tuple[np.ndarray, np.ndarray] | None = None
         return legs
+
+    def _scanned(self, leg: Leg, start: Pose, end: Pose, touched: bool) -> None:
+        """Keep where the scan actually ran (the envelope may have moved its start or end)."""
+        super()._scanned(leg, start, end, touched)
+        if leg.role is LegRole.SCAN:
+            self.scan_path = (start.xyz.copy(), end.xyz.copy())
+
+    def _off_plan(self, line: pp.QueuedLine) -> str | None:
+        """Why the arm, at the end of the moves before the scan, is not at the probe's start.
+
+        Near the base the envelope can end the move to the start or the descent
+        early. A scan from there would run too high or from elsewhere: into a
+        tall bottle's top (tipping it over), and with a contact (or a free band)
+        that would tell the fit something false. Such a line is not scanned.
+        """
+        s = self.session
+        assert s is not None
+        a = self.rig.arm.tcp_pose().xyz
+        if abs(float(a[2]) - s.probe_z) > self.params.plan_tolerance:
+            return f"it ran at z {a[2]:.3f}, not {s.probe_z:.3f}"
+        off = float(np.linalg.norm(a[:2] - line.start))
+        if off > self.params.plan_tolerance:
+            return f"it began {off * 100:.0f} cm from its start"
+        return None
 
     def _zero_legs(self) -> list[Leg]:
         """Settle, zero the F/T sensor and (``rest_samples`` > 0) measure it at rest."""
@@ -427,6 +459,17 @@ class ProbeLine(DrivesArm):
         r = self.runner.poll()
         if r is LegOutcome.RUNNING:
             return Status.RUNNING
+        if r is LegOutcome.DONE and not self.scanning:
+            why = self._off_plan(line)
+            if why is None:
+                self.scanning = True
+                self.runner = self.run_legs([self.scan_leg])
+                return Status.RUNNING
+            s.last = None
+            s.notes.append(f"{line.kind.value} probe not scanned: {why}")
+            self.emit("info", f"{line.kind.value} probe not scanned: {why} (the envelope)")
+            self.feedback_message = f"{line.kind.value} line skipped"
+            return Status.SUCCESS
         mem = memory_of(self)
         half = s.geometry.half_width * 0.8
         leg = self.runner.guard_leg
@@ -454,15 +497,17 @@ class ProbeLine(DrivesArm):
             if self.params.stop_on_contact:
                 s.queue.clear()  # found: converge on it
         elif r is LegOutcome.DONE:
+            assert self.scan_path is not None
+            end = self.scan_path[1][:2]  # where the envelope may have ended the line
             rec = sf.ProbeRecord(
                 tuple(map(float, line.start)),
                 tuple(geo.unit(line.end - line.start)),
-                tuple(map(float, line.end)),
+                tuple(map(float, end)),
                 False,
             )
             s.records.append(rec)
             s.last = rec
-            mem.free.carve_band(line.start, line.end, half)
+            mem.free.carve_band(line.start, end, half)
         elif r is LegOutcome.GUARDED and leg is not None and leg.role is LegRole.PROBE_DOWN:
             # Resting on what it landed on: the next move rises straight up; a back off
             # along the last contact's line would drag that object (and tip it).

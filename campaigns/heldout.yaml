@@ -1,5 +1,5 @@
-# Held-out scenes: 20 single objects drawn with seed 2027 by
-# `python campaigns/make_heldout.py --seed 2027 --n 20`; never used for tuning.
+# Heldout scenes: 20 single objects drawn with seed 2027 by
+# `python campaigns/make_heldout.py --seed 2027 --n 20 --name heldout`; never used for tuning.
 name: heldout
 description: 20 random single-object scenes (seed 2027), held out from tuning
 tree: clear_table_plus

@@ -1,8 +1,11 @@
-"""Write campaigns/heldout.yaml: single objects at random positions and rotations.
+"""Write a campaign of single objects at random positions and rotations.
 
-The plus tree's parameters were set on the paper's shape and grid scenes; this
-set is drawn with its own seed and never used for tuning, only for reporting
-(``python campaigns/make_heldout.py --seed 2027 --n 20 > campaigns/heldout.yaml``).
+Two sets are drawn with different seeds: ``tuning`` (seed 7), on which the plus
+tree's parameters are set, and ``heldout`` (seed 2027), never used for tuning,
+only for reporting::
+
+    python campaigns/make_heldout.py --seed 7 --n 30 --name tuning > campaigns/tuning.yaml
+    python campaigns/make_heldout.py --seed 2027 --n 20 > campaigns/heldout.yaml
 """
 
 from __future__ import annotations
@@ -21,14 +24,18 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--seed", type=int, default=2027)
     ap.add_argument("--n", type=int, default=20)
+    ap.add_argument("--name", default="heldout", help="campaign name: heldout or tuning")
     a = ap.parse_args()
     rng = np.random.default_rng(a.seed)
     types = list(OBJECT_TYPES)
+    held_out = a.name == "heldout"
+    use = "never used for tuning" if held_out else "the plus tree is tuned on these"
     lines = [
-        f"# Held-out scenes: {a.n} single objects drawn with seed {a.seed} by",
-        f"# `python campaigns/make_heldout.py --seed {a.seed} --n {a.n}`; never used for tuning.",
-        "name: heldout",
-        f"description: {a.n} random single-object scenes (seed {a.seed}), held out from tuning",
+        f"# {a.name.capitalize()} scenes: {a.n} single objects drawn with seed {a.seed} by",
+        f"# `python campaigns/make_heldout.py --seed {a.seed} --n {a.n} --name {a.name}`; {use}.",
+        f"name: {a.name}",
+        f"description: {a.n} random single-object scenes (seed {a.seed}), "
+        + ("held out from tuning" if held_out else "for tuning"),
         "tree: clear_table_plus",
         "reps: 1",
         "scenes:",
@@ -44,7 +51,7 @@ def main() -> None:
             continue
         k += 1
         lines.append(
-            f"  - {{name: 'heldout {k:02d} {t}', objects: "
+            f"  - {{name: '{a.name} {k:02d} {t}', objects: "
             f"[{{type: {t}, xy: [{x:.3f}, {y:.3f}], yaw_deg: {yaw:.0f}}}]}}"
         )
     print("\n".join(lines))

@@ -136,6 +136,22 @@ def test_object_at_the_far_edge_is_searched_from_a_reachable_start() -> None:
     assert not [e for e in res.events if "is unreachable" in e.message], _describe(res)
 
 
+def test_near_the_base_a_probe_is_scanned_only_from_its_planned_start() -> None:
+    # 44 cm from the base the envelope ends the move to the round-1 line from the base
+    # side at z 0.27: a scan from there would slant down into the bottle's top and tip it.
+    scene = dataclasses.replace(
+        sim.Scene.default(),
+        objects=[sim.ObjectSpec("bleach", (-0.036, 0.444), -18.0)],
+        seed=1794026371,
+    )
+    res, info = _run(scene)
+    skipped = [e for e in res.events if e.kind == "info" and "probe not scanned" in e.message]
+    assert skipped, _describe(res)
+    scans = [e.data["start"] for e in res.events if e.kind == "scan"]
+    assert scans and all(abs(z - 0.05) <= 0.01 for _x, _y, z in scans), scans
+    assert info["objects_in_bin"] == 1, _describe(res)
+
+
 def test_empty_table_is_swept_without_contact_and_carves_free_space() -> None:
     scene = dataclasses.replace(sim.Scene.default(), objects=[])
     rig = sim.SimRig(scene)

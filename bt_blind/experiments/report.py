@@ -49,6 +49,8 @@ from bt_blind.experiments.figures import (
 from bt_blind.experiments.stats import (
     PAPER,
     PAPER_TIMES,
+    LeftBehind,
+    left_behind_counts,
     md_table,
     mean_sd,
     mean_sd_str,
@@ -612,4 +614,52 @@ def _other_figures(by: dict[str, list[dict]]) -> str:
             f"{mean_sd_str(t0)} vs {mean_sd_str(t45)}",
         ],
     ]
-    return "Other figures:\n\n" + md_table(["figure", "paper", "ours"], rows) + "\n"
+    every = [r for rs in by.values() for r in rs]
+    left = left_behind_counts(every)
+    rows.append(
+        [
+            "objects left behind by failed runs",
+            "usually fallen over (real)",
+            ", ".join(f"{k.value} {left[k]}" for k in LeftBehind if left[k]) or "–",
+        ]
+    )
+    return (
+        "Other figures:\n\n"
+        + md_table(["figure", "paper", "ours"], rows)
+        + "\n\n"
+        + _per_object_md(every)
+    )
+
+
+def _per_object_md(rows: Sequence[dict]) -> str:
+    """One-object runs by object: binned, grasp attempts per cleared object, what was left."""
+    by_obj: dict[str, list[dict]] = {}
+    for r in rows:
+        objs = r.get("objects") or []
+        if len(objs) == 1 and objs[0].get("type"):
+            by_obj.setdefault(str(objs[0]["type"]), []).append(r)
+    if not by_obj:
+        return ""
+    table = []
+    for name, rs in sorted(by_obj.items()):
+        k, n = objects_binned(rs)
+        lo, hi = wilson(k, n)
+        att = [
+            float(r["grasp_attempts"])
+            for r in rs
+            if r.get("success") == 1.0 and isinstance(r.get("grasp_attempts"), int)
+        ]
+        left = left_behind_counts(rs)
+        table.append(
+            [
+                name,
+                f"{k}/{n} = {pct(k / n if n else None)} [{pct(lo, 0)}, {pct(hi, 0)}]",
+                mean_sd_str(att, unit="", digits=1),
+                ", ".join(f"{kd.value} {left[kd]}" for kd in LeftBehind if left[kd]) or "–",
+            ]
+        )
+    return (
+        "By object (one-object runs):\n\n"
+        + md_table(["object", "binned", "grasp attempts (cleared)", "left behind"], table)
+        + "\n"
+    )

@@ -126,23 +126,31 @@ def close_worker_rigs() -> None:
 def _per_object(spec: RunSpec, info: dict[str, Any]) -> list[dict[str, Any]]:
     """Success per object: from the rig's per-object facts when it gives them, else inferred.
 
-    The simulated rig's ``info()["objects"]`` lists each object with ``in_bin``;
+    The simulated rig's ``info()["objects"]`` lists each object with ``in_bin``
+    and its final pose (``final``: ``xy``, ``z``, ``tilt_deg``), from which the
+    report tells a left-behind object that was tipped over from one that slid;
     without it, 0 or all objects in the bin still say which; otherwise None.
     """
     placements = [p.to_json() for p in spec.objects]
     rows = info.get("objects")
     in_bin: list[bool | None] = [None] * len(placements)
+    final: list[dict[str, Any] | None] = [None] * len(placements)
     if isinstance(rows, list) and len(rows) == len(placements):
         for i, row in enumerate(rows):
             if isinstance(row, dict) and "in_bin" in row:
                 in_bin[i] = bool(row["in_bin"])
+            if isinstance(row, dict) and "tilt_deg" in row:
+                final[i] = {k: row[k] for k in ("xy", "z", "tilt_deg") if k in row}
     n_in = info.get("objects_in_bin")
     if any(v is None for v in in_bin) and isinstance(n_in, int):
         if n_in == 0:
             in_bin = [False] * len(placements)
         elif n_in == len(placements):
             in_bin = [True] * len(placements)
-    return [{**p, "in_bin": in_bin[i]} for i, p in enumerate(placements)]
+    return [
+        {**p, "in_bin": in_bin[i], **({"final": final[i]} if final[i] else {})}
+        for i, p in enumerate(placements)
+    ]
 
 
 def _safety_of(info: dict[str, Any]) -> dict[str, Any] | None:

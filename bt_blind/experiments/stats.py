@@ -9,7 +9,9 @@ definition for multi-object runs; 0 or 1 for one object); intervals are Wilson
 from __future__ import annotations
 
 import math
+from collections import Counter
 from collections.abc import Iterable, Sequence
+from enum import Enum
 from typing import Any
 
 import numpy as np
@@ -30,6 +32,9 @@ __all__ = [
     "md_table",
     "reason_of",
     "run_failed",
+    "LeftBehind",
+    "left_behind",
+    "left_behind_counts",
 ]
 
 #: The paper's success rates in percent (FACTS.md, "The paper's results").
@@ -175,3 +180,46 @@ def reason_of(r: dict) -> str | None:
 def run_failed(r: dict) -> bool:
     """Whether a run did not bin every object (or its tree did not succeed)."""
     return r.get("status") != "SUCCESS" or (r.get("success") is not None and r["success"] < 1.0)
+
+
+class LeftBehind(Enum):
+    """What became of an object a run did not bin (from its final pose in the simulation)."""
+
+    TIPPED = "tipped over"
+    SLID = "slid"
+    IN_PLACE = "in place"
+    OFF_TABLE = "off the table"
+
+
+#: Tilt from upright past which an object counts as fallen over (deg).
+TIPPED_DEG = 30.0
+#: Distance from its placement past which an upright object counts as slid (m).
+SLID_M = 0.02
+
+
+def left_behind(obj: dict) -> LeftBehind | None:
+    """Classify one object row of a result (``objects[i]``); None if binned or no final pose.
+
+    The paper reports that on the real robot objects usually fell over after a
+    failed grasp; this is the figure that checks whether ours do.
+    """
+    final = obj.get("final")
+    if obj.get("in_bin") or not isinstance(final, dict) or "tilt_deg" not in final:
+        return None
+    if final.get("z", 0.0) < 0.0:
+        return LeftBehind.OFF_TABLE
+    if final["tilt_deg"] > TIPPED_DEG:
+        return LeftBehind.TIPPED
+    moved = math.dist(obj.get("xy", final["xy"]), final.get("xy", obj.get("xy")))
+    return LeftBehind.SLID if moved > SLID_M else LeftBehind.IN_PLACE
+
+
+def left_behind_counts(rows: Iterable[dict]) -> Counter[LeftBehind]:
+    """How many left-behind objects of these runs were tipped, slid, in place or off the table."""
+    out: Counter[LeftBehind] = Counter()
+    for r in rows:
+        for obj in r.get("objects") or []:
+            kind = left_behind(obj)
+            if kind is not None:
+                out[kind] += 1
+    return out

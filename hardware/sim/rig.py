@@ -568,6 +568,8 @@ class SimRig:
                 {
                     "type": o["type"],
                     "xy": [round(o["position"][0], 4), round(o["position"][1], 4)],
+                    "z": round(o["position"][2], 4),
+                    "tilt_deg": round(o["tilt_deg"], 1),
                     "in_bin": o["in_bin"],
                 }
                 for o in poses

@@ -161,3 +161,23 @@ def test_two_trees_and_a_fault_setting_of_one_campaign_are_compared(tmp_path):
 
 def test_one_tree_alone_gets_no_comparison(report_dir):
     assert "## Trees compared" not in (report_dir / "report.md").read_text()
+
+
+def test_left_behind_objects_are_told_tipped_slid_or_in_place():
+    from bt_blind.experiments.stats import LeftBehind, left_behind, left_behind_counts
+
+    def obj(final, in_bin=False):
+        return {"type": "bleach", "xy": [0.0, 0.6], "in_bin": in_bin, "final": final}
+
+    assert left_behind(obj({"xy": [0.0, 0.6], "z": 0.05, "tilt_deg": 90.0})) is LeftBehind.TIPPED
+    assert left_behind(obj({"xy": [0.05, 0.6], "z": 0.1, "tilt_deg": 2.0})) is LeftBehind.SLID
+    assert left_behind(obj({"xy": [0.005, 0.6], "z": 0.1, "tilt_deg": 2.0})) is LeftBehind.IN_PLACE
+    assert left_behind(obj({"xy": [0.9, 0.6], "z": -0.4, "tilt_deg": 2.0})) is LeftBehind.OFF_TABLE
+    assert left_behind(obj({"xy": [0.0, 0.6], "z": 0.1, "tilt_deg": 90.0}, in_bin=True)) is None
+    assert left_behind({"type": "can", "xy": [0.0, 0.6], "in_bin": False}) is None  # no pose
+    rows = [
+        {"objects": [obj({"xy": [0.0, 0.6], "z": 0.05, "tilt_deg": 85.0})]},
+        {"objects": [obj({"xy": [0.1, 0.6], "z": 0.1, "tilt_deg": 1.0}), {"in_bin": True}]},
+    ]
+    counts = left_behind_counts(rows)
+    assert counts[LeftBehind.TIPPED] == 1 and counts[LeftBehind.SLID] == 1

@@ -41,6 +41,9 @@ def test_cli_campaign_end_to_end_resume_and_report(tmp_path):
     assert can["success"] == can["objects_in_bin"] / 1
     assert 0 < can["rig_time_s"] <= 600 and can["tree"] == "clear_table"
     assert isinstance(can["grasp_attempts"], int)
+    # The simulation's final pose of each object, for the report's tipped-or-slid count.
+    final = can["objects"][0]["final"]
+    assert set(final) == {"xy", "z", "tilt_deg"} and 0.0 <= final["tilt_deg"] <= 180.0
     # Non-TTY: one line per run, then the summary.
     assert "2/2 runs recorded (2 new, 0 already there)" in first.stderr
     again = _cli("experiment", "shapes", "--limit", "3", "--workers", "1", "--out", str(out))
@@ -54,6 +57,7 @@ def test_cli_campaign_end_to_end_resume_and_report(tmp_path):
     assert rep.returncode == 0, rep.stderr
     text = (out / "report.md").read_text()
     assert "75.7 %" in text and (out / "shapes.png").exists()
+    assert "By object (one-object runs)" in text and "objects left behind by failed runs" in text
 
 
 def test_dask_local_cluster_and_process_pool_give_the_inline_results(tmp_path):
