@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import pytest
@@ -100,5 +101,7 @@ def test_a_can_found_and_not_grasped_is_not_a_cleared_table(capsys, tmp_path: Pa
     rc = main(["run", str(tree), "--json", "--viz", "none"])
     result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert rc == 1 and result["status"] == "FAILURE", result["reason"]
-    assert "1 of the 1 object(s) it localized did not end in the basket" in result["reason"]
+    # the sweep may touch and localize the pushed can again further on: n of n
+    assert re.search(r"(\d+) of the \1 object\(s\) it localized did not end in the basket",
+                     result["reason"]), result["reason"]  # fmt: skip
     assert result["objects_in_bin"] == 0  # the simulator agrees

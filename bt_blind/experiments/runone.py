@@ -153,6 +153,21 @@ def _per_object(spec: RunSpec, info: dict[str, Any]) -> list[dict[str, Any]]:
     ]
 
 
+def _attempts(events: list[Any]) -> int:
+    """Grasp attempts: a candidate the arm could not reach, planned again under the same
+    attempt number before any grasp result, is not another attempt."""
+    count, last = 0, None
+    for e in events:
+        if e.kind == "grasp_result":
+            last = None
+        elif e.kind == "grasp_attempt":
+            index = e.data.get("index") if isinstance(e.data, dict) else None
+            if index is None or index != last:
+                count += 1
+            last = index
+    return count
+
+
 def _safety_of(info: dict[str, Any]) -> dict[str, Any] | None:
     """The safety layer's account of a run, short: counts, stops and the first refusal."""
     s = info.get("safety")
@@ -215,7 +230,7 @@ def summarise(spec: RunSpec, run: Any, info: dict[str, Any], wall_s: float) -> d
         "ticks": int(run.ticks),
         "wall_time_s": round(wall_s, 3),
         "safety": _safety_of(info),
-        "grasp_attempts": kinds.get("grasp_attempt", 0),
+        "grasp_attempts": _attempts(events),
         "grasps_succeeded": sum(1 for e in grasp_results if e.data.get("success")) or 0,
         "events": dict(sorted(kinds.items())),
         "failures": [e.message for e in failures][-5:],

@@ -27,6 +27,9 @@ comparison, never the default of a published figure.
 * ``stop_latency_s``: from a stop command to the controller decelerating.
 * ``finger_friction``: Coulomb friction of the gripper's finger pads.
 * ``object_mass_scale``: every object's mass times this (robustness sweeps).
+* ``stone_fill``: 1 = a stone-filled bottle's centre of mass is where its stones
+  put it, low in the body (``ObjectType.com_filled``); 0 = uniform density (ideal);
+  in between, blended.
 """
 
 from __future__ import annotations
@@ -52,6 +55,7 @@ PROFILES: dict[str, dict[str, dict[str, Any]]] = {
             "stop_latency_s": 0.004,
             "finger_friction": 0.8,
             "object_mass_scale": 1.0,
+            "stone_fill": 1.0,
         },
     },
     "ideal": {
@@ -67,6 +71,7 @@ PROFILES: dict[str, dict[str, dict[str, Any]]] = {
             "stop_latency_s": 0.0,
             "finger_friction": 1.2,
             "object_mass_scale": 1.0,
+            "stone_fill": 0.0,
         },
     },
 }
@@ -85,6 +90,7 @@ FIDELITY_BOUNDS: dict[str, tuple[float, float]] = {
     "stop_latency_s": (0.0, 1.0),
     "finger_friction": (0.0, 5.0),
     "object_mass_scale": (0.1, 10.0),
+    "stone_fill": (0.0, 1.0),
 }
 
 

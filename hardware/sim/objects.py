@@ -7,6 +7,12 @@ and the contacts clean. Every object's frame has its origin at the centre of
 its base, on the table, z up; ``yaw_deg = 0`` puts the object's long horizontal
 side along x (facing the robot, which looks along +y).
 
+The bottles' mass is mostly the stones at their bottom, so their centre of
+mass is low (:meth:`ObjectType.com_filled`): the stones (the paper's mass less
+the empty bottle's) fill the body to the height their bulk volume takes
+(gravel, 1600 kg/m^3). The scene's ``fidelity: stone_fill`` blends between
+that (1, the default) and uniform density (0, the ``ideal`` profile).
+
 The can is the one deliberate choice: the paper's "red object" is a can, and
 the YCB tomato-soup can (d 6.8 x 10.2 cm) is only 2 mm taller than the 10 cm
 safety height of the rough scan, so whether it is felt at all would be a
@@ -19,7 +25,17 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-__all__ = ["Part", "ObjectType", "OBJECT_TYPES", "spawn_object", "object_outline"]
+__all__ = [
+    "Part",
+    "ObjectType",
+    "OBJECT_TYPES",
+    "GRAVEL_BULK_DENSITY",
+    "spawn_object",
+    "object_outline",
+]
+
+#: Bulk density of gravel (kg/m^3): loose dry gravel is 1500-1700 (docs/sim.md, "Fidelity").
+GRAVEL_BULK_DENSITY = 1600.0
 
 
 @dataclass(frozen=True)
@@ -45,6 +61,8 @@ class ObjectType:
     parts: tuple[Part, ...]
     rgba: tuple[float, float, float, float]
     friction: float = 1.0
+    #: A hollow object filled with stones: the empty bottle's mass (kg); None: solid.
+    shell_mass: float | None = None
 
     @property
     def height(self) -> float:
@@ -81,6 +99,30 @@ class ObjectType:
             cz.append(p.offset)
         tot = sum(vols)
         return tuple(sum(v * c[i] for v, c in zip(vols, cz, strict=True)) / tot for i in range(3))
+
+    @property
+    def fill_height(self) -> float | None:
+        """Height (m) the stones fill the body (the first part, a box on the table) to."""
+        if self.shell_mass is None:
+            return None
+        body = self.parts[0]
+        area = 4.0 * body.dims[0] * body.dims[1]
+        return min((self.mass - self.shell_mass) / (GRAVEL_BULK_DENSITY * area), 2 * body.dims[2])
+
+    def com_filled(self, stone_fill: float = 1.0) -> tuple[float, float, float]:
+        """Centre of mass with the stones at the bottom, blended with uniform by ``stone_fill``.
+
+        The stones (mass less the shell) sit at half the fill height; the shell
+        keeps the uniform centre. ``stone_fill`` 0 gives :attr:`com` (uniform).
+        """
+        x, y, z = self.com
+        h = self.fill_height
+        if h is None or stone_fill <= 0.0:
+            return (x, y, z)
+        assert self.shell_mass is not None
+        stones = self.mass - self.shell_mass
+        filled = (stones * h / 2.0 + self.shell_mass * z) / self.mass
+        return (x, y, z + stone_fill * (filled - z))
 
 
 def _box(hx: float, hy: float, hz: float, z: float, x: float = 0.0, y: float = 0.0) -> Part:
@@ -120,6 +162,7 @@ OBJECT_TYPES: dict[str, ObjectType] = {
             _box(0.025, 0.045, 0.025, 0.245, y=-0.010),
         ),
         rgba=(0.20, 0.45, 0.90, 1.0),
+        shell_mass=0.12,
     ),
     "mustard": ObjectType(
         name="mustard",
@@ -131,6 +174,7 @@ OBJECT_TYPES: dict[str, ObjectType] = {
             _cyl(0.016, 0.030, 0.175),
         ),
         rgba=(0.95, 0.80, 0.10, 1.0),
+        shell_mass=0.05,
     ),
     "bleach": ObjectType(
         name="bleach",
@@ -142,6 +186,7 @@ OBJECT_TYPES: dict[str, ObjectType] = {
             _cyl(0.016, 0.040, 0.230),
         ),
         rgba=(0.92, 0.92, 0.95, 1.0),
+        shell_mass=0.08,
     ),
 }
 
@@ -173,6 +218,7 @@ def object_outline(
     com_position: tuple[float, float, float],
     quat: tuple[float, float, float, float],
     segments: int = 24,
+    com: tuple[float, float, float] | None = None,
 ) -> list[tuple[float, float]]:
     """The object's outline seen from above: the convex hull of its parts' projections.
 
@@ -185,7 +231,7 @@ def object_outline(
         (1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)),
         (2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)),
     )
-    com = otype.com
+    com = otype.com if com is None else com
     points: list[tuple[float, float]] = []
     for part in otype.parts:
         cx, cy, cz = (part.offset[i] - com[i] for i in range(3))
@@ -222,16 +268,18 @@ def spawn_object(
     *,
     table_z: float = 0.0,
     visual: bool = False,
+    com: tuple[float, float, float] | None = None,
 ) -> int:
     """Create ``otype`` standing on the table at ``xy`` turned by ``yaw_deg``; returns the body id.
 
-    The body's inertial frame is the object's centre of mass; friction, damping
+    The body's inertial frame is the object's centre of mass (``com``, in the
+    object frame; default the uniform one); friction, damping
     and sleeping are set so that resting objects cost almost nothing to
     simulate and wake up when the arm touches them.
     """
     import pybullet as p
 
-    com = otype.com
+    com = otype.com if com is None else com
     kinds, half, radii, lengths, pos = [], [], [], [], []
     for part in otype.parts:
         rel = [part.offset[i] - com[i] for i in range(3)]

@@ -224,13 +224,15 @@ class SimRig:
         self.robot = build_robot(p, c, np.asarray(HOME_Q), visual=self.gui)
         seeds = np.random.SeedSequence(int(scene.seed)).spawn(3)
         self._objects: list[tuple[str, int]] = []
+        self._coms: list[tuple[float, float, float]] = []
         self.placements: list[tuple[float, float, float]] = []
         for spec, (x, y, yaw) in zip(
             scene.objects, _jittered(scene, np.random.default_rng(seeds[2])), strict=True
         ):
-            body = spawn_object(
-                c, OBJECT_TYPES[spec.type], (x, y), yaw, table_z=TABLE.z, visual=self.gui
-            )
+            otype = OBJECT_TYPES[spec.type]
+            com = otype.com_filled(float(scene.fidelity["stone_fill"]))
+            body = spawn_object(c, otype, (x, y), yaw, table_z=TABLE.z, visual=self.gui, com=com)
+            self._coms.append(com)
             scale = float(scene.fidelity["object_mass_scale"])
             if scale != 1.0:
                 info = p.getDynamicsInfo(body, -1, physicsClientId=c)
@@ -531,10 +533,12 @@ class SimRig:
         ``outline`` seen from above (a counter-clockwise polygon, metres).
         """
         out = []
-        for pose, (otype, _body) in zip(self.object_poses(), self._objects, strict=True):
+        for pose, (otype, _body), com in zip(
+            self.object_poses(), self._objects, self._coms, strict=True
+        ):
             x, y, z, w = pose["quat"]
             yaw = math.degrees(math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
-            outline = object_outline(OBJECT_TYPES[otype], pose["position"], pose["quat"])
+            outline = object_outline(OBJECT_TYPES[otype], pose["position"], pose["quat"], com=com)
             out.append(
                 {
                     "type": otype,

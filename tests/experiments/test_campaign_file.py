@@ -41,6 +41,7 @@ def test_the_shipped_files_are_the_paper_layouts():
         "baseline",
         "robustness",  # beyond the paper: one factor at a time
         "heldout",  # beyond the paper: random scenes held out from tuning
+        "tuning",  # beyond the paper: random scenes, another seed, to tune on
     }
     grid = CAMPAIGNS["position-grid"].configs()
     assert [(c.objects[0].x, c.objects[0].y) for c in grid] == [
@@ -283,3 +284,26 @@ def test_an_edited_campaign_file_is_not_resumed_as_if_unchanged(tmp_path):
     path.write_text("max_time: 5\nscenes: [{name: a, objects: [{type: can, xy: [0, 0.6]}]}]\n")
     res = _cli("experiment", str(path), "--workers", "0", "--out", str(out))
     assert res.returncode == 2 and "configs" in res.stderr and "use another --out" in res.stderr
+
+
+def test_the_tuning_and_held_out_scenes_are_the_scripts_draws_with_different_seeds():
+    import subprocess
+    import sys
+
+    def draw(*args: str) -> str:
+        out = subprocess.run(
+            [sys.executable, "campaigns/make_heldout.py", *args],
+            cwd=REPO,
+            capture_output=True,
+            text=True,
+            check=True,
+        )
+        return out.stdout
+
+    held = draw("--seed", "2027", "--n", "20")
+    tune = draw("--seed", "7", "--n", "30", "--name", "tuning")
+    assert held.strip() == (REPO / "campaigns" / "heldout.yaml").read_text().strip()
+    assert tune.strip() == (REPO / "campaigns" / "tuning.yaml").read_text().strip()
+    places = [{c.objects[0].to_json()["xy"].__repr__() for c in CAMPAIGNS[n].configs()}
+              for n in ("heldout", "tuning")]  # fmt: skip
+    assert not places[0] & places[1]

@@ -49,6 +49,7 @@ def test_campaign_sizes_match_the_paper():
         "baseline": 4 * 5,
         "robustness": 18 * 2 * 2,  # 18 factor values, two trees, 2 repetitions
         "heldout": 20,
+        "tuning": 30,
     }
     assert len(GRID_X) == len(GRID_Y) == 16
     assert GRID_X[0] == -0.30 and GRID_X[-1] == 0.30 and GRID_Y[0] == 0.30 and GRID_Y[-1] == 0.90
@@ -279,3 +280,24 @@ def test_real_runner_on_the_null_rig_in_a_process_pool(tmp_path):
     assert [r["reason"] for r in rows] == [None, "no object found"] * 2
     assert all(r["grasp_attempts"] == 2 and r["rig_time_s"] == pytest.approx(2.02) for r in rows)
     assert all(r["success"] is None for r in rows)  # the null rig has no objects
+
+
+def test_a_grasp_candidate_planned_again_before_closing_is_not_another_attempt():
+    from types import SimpleNamespace
+
+    from bt_blind.experiments.runone import _attempts
+
+    def ev(kind, **data):
+        return SimpleNamespace(kind=kind, data=data)
+
+    events = [
+        ev("grasp_attempt", index=0),  # refused before moving: planned again as number 1
+        ev("grasp_attempt", index=0),
+        ev("grasp_result", success=False),
+        ev("grasp_attempt", index=1),
+        ev("grasp_result", success=True),
+        ev("grasp_attempt", index=0),  # the next object's first attempt
+        ev("grasp_result", success=True),
+    ]
+    assert _attempts(events) == 3
+    assert _attempts([ev("grasp_attempt"), ev("grasp_attempt")]) == 2  # no numbers: each counts

@@ -166,3 +166,44 @@ def test_a_stop_acts_after_the_stop_latency() -> None:
         finally:
             rig.close()
     assert travelled[0.1] - travelled[0.0] == pytest.approx(0.1 * 0.1, abs=2e-3)
+
+
+def test_a_stone_filled_bottle_rights_itself_where_a_uniform_one_falls_over() -> None:
+    """The bleach bottle tilted 20 deg onto its long bottom edge and let go.
+
+    With the stones at the bottom its centre of mass is 5 cm up and stays inside the
+    edge up to 26 deg of tilt; a uniform bottle's (11 cm) only up to 13 deg.
+    """
+    from hardware.sim import SimRig
+    from hardware.sim.objects import OBJECT_TYPES
+    from hardware.sim.scene import ObjectSpec
+
+    bleach = OBJECT_TYPES["bleach"]
+    assert bleach.com_filled(1.0)[2] == pytest.approx(0.0506, abs=1e-3)
+    assert bleach.com_filled(0.0) == bleach.com
+    half_depth = bleach.parts[0].dims[1]
+    theta = math.radians(20.0)
+    tilts = {}
+    for fill in (1.0, 0.0):
+        scene = Scene(
+            objects=[ObjectSpec("bleach", (0.0, 0.6), 0.0)],
+            fidelity={"stone_fill": fill},
+            placement_jitter={"xy": 0.0, "yaw_deg": 0.0},
+        )
+        rig = SimRig(scene)
+        try:
+            (pose,) = rig.object_poses()
+            h = pose["position"][2]  # the centre of mass above the table: the model's
+            assert h == pytest.approx(bleach.com_filled(fill)[2], abs=2e-3)
+            y = 0.6 + half_depth - half_depth * math.cos(theta) + h * math.sin(theta)
+            z = half_depth * math.sin(theta) + h * math.cos(theta)
+            q = (-math.sin(theta / 2), 0.0, 0.0, math.cos(theta / 2))  # top towards +y
+            rig._p.resetBasePositionAndOrientation(
+                pose["body"], (0.0, y, z), q, physicsClientId=rig._client
+            )
+            rig.advance(2.0)
+            tilts[fill] = rig.object_poses()[0]["tilt_deg"]
+        finally:
+            rig.close()
+    assert tilts[1.0] < 3.0, tilts  # rocked back upright
+    assert tilts[0.0] > 60.0, tilts  # fell over
