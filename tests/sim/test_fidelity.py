@@ -207,3 +207,49 @@ def test_a_stone_filled_bottle_rights_itself_where_a_uniform_one_falls_over() ->
             rig.close()
     assert tilts[1.0] < 3.0, tilts  # rocked back upright
     assert tilts[0.0] > 60.0, tilts  # fell over
+
+
+@pytest.mark.parametrize(
+    ("kind", "height", "force", "tips"),
+    [
+        ("bleach", 0.20, 3.0, True),  # hit high: tips at 1 N, would slide only at 7 N
+        ("block", 0.03, 7.0, False),  # hit low: slides at 6.4 N, would tip only at 10 N
+    ],
+)
+def test_a_bottle_hit_high_falls_and_a_block_hit_low_slides(kind, height, force, tips) -> None:
+    """A steady push along +y on the object's face: where it tips and where it slides.
+
+    Tipping comes first when the push is higher than half the depth over the
+    friction coefficient (mat x object 0.9): the bleach bottle's 5 cm depth at
+    20 cm, not the block's 8.5 cm at 3 cm. (Pushed faster, to 0.5 m/s, the block
+    tips over as the mat's friction stops it, as a tall block on rubber does.)
+    """
+    from hardware.sim import SimRig
+    from hardware.sim.scene import ObjectSpec
+
+    scene = Scene(
+        objects=[ObjectSpec(kind, (0.0, 0.5), 0.0)],
+        placement_jitter={"xy": 0.0, "yaw_deg": 0.0},
+    )
+    rig = SimRig(scene)
+    try:
+        (pose,) = rig.object_poses()
+        p, c, body = rig._p, rig._client, pose["body"]
+        steps = int(0.3 / rig._h)
+        for _ in range(steps):
+            pos, _q = p.getBasePositionAndOrientation(body, physicsClientId=c)
+            p.applyExternalForce(
+                body, -1, (0.0, force, 0.0), (pos[0], pos[1] - 0.02, height), p.WORLD_FRAME,
+                physicsClientId=c,
+            )  # fmt: skip
+            p.stepSimulation(physicsClientId=c)
+        for _ in range(3 * steps):  # then let it come to rest
+            p.stepSimulation(physicsClientId=c)
+        (after,) = rig.object_poses()
+    finally:
+        rig.close()
+    moved = after["position"][1] - pose["position"][1]
+    if tips:
+        assert after["tilt_deg"] > 60.0, after
+    else:
+        assert after["tilt_deg"] < 5.0 and 0.02 < moved < 0.5, (after, moved)
