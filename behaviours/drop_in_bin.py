@@ -15,6 +15,7 @@ import numpy as np
 
 from behaviours import geometry as geo
 from behaviours.basket import GripperFootprint, Placed, choose_drop, drop_spot, drop_turns
+from behaviours.force_watch import RestForce
 from behaviours.motion import (
     TRANSIT_ACCEL,
     TRANSIT_SPEED,
@@ -138,13 +139,18 @@ def lower_into_basket(
     ft: Any,
     place_force: float,
     over_spot: Any,
+    rest: tuple[int, float] = (0, 0.0),
 ) -> list[Leg]:
     """Up to ``over``'s height, over the spot, zero the F/T, lower to ``place_z`` until placed.
 
     ``speeds``: the move over the spot, the rise, the lowering (m/s) and the
     acceleration (m/s^2). The lowering also stops where the held object meets
     something (``place_force`` on the wrist F/T, zeroed over the spot: an
-    object binned before). ``over_spot`` is called when the arm is there.
+    object binned before). ``rest`` = (samples, sigmas): with samples > 0 the
+    F/T is first read at rest that many ticks, their mean is tared off and the
+    threshold is at least ``sigmas`` of their spread, so the sensor's own noise
+    does not end the lowering at once (and the object fall from the carry
+    height). ``over_spot`` is called when the arm is there.
     """
     over_speed, speed, place_speed, accel = speeds
     drop_z = float(over.xyz[2])
@@ -158,9 +164,18 @@ def lower_into_basket(
     lower_guard = guard
     if ft is not None:
         legs += [action_leg(None, "settle", dwell=0.1), action_leg(ft.zero, "zero F/T")]
+        samples, sigmas = rest
+        at_rest = RestForce()
+        if samples > 0:
+
+            def sampled() -> bool:
+                at_rest.add(ft.wrench().force)
+                return len(at_rest.samples) >= samples
+
+            legs.append(action_leg(None, "measure F/T at rest", until=sampled))
 
         def lower_guard() -> bool:
-            return guard() or ft.wrench().force_magnitude > place_force
+            return guard() or at_rest.exceeded(ft.wrench().force, place_force, sigmas)
 
     legs.append(action_leg(over_spot, "over the spot"))
     low = over.with_position((float(over.xyz[0]), float(over.xyz[1]), place_z))
@@ -269,6 +284,14 @@ class DropInBinParams:
         6.0,
         "upright carry: the lowering stops where the held object meets something (a force "
         "this large on the wrist F/T, zeroed over the basket; N) -- an object binned before.",
+    )
+    rest_samples: int = _doc(
+        12,
+        "upright carry: ticks of F/T readings at rest over the spot before the lowering; "
+        "their mean is tared off and their spread sets its guard (0: place_force alone).",
+    )
+    guard_sigmas: float = _doc(
+        6.0, "upright carry: the lowering's guard is at least this many rest spreads of force."
     )
     object_radius: float = _doc(
         0.055,
@@ -478,6 +501,7 @@ class DropInBin(DrivesArm):
             getattr(self.rig, "ft", None),
             p.place_force,
             over_spot,
+            (p.rest_samples, p.guard_sigmas),
         )
 
     def _here_placed(self) -> Placed:

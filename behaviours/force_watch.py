@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["RestNoise", "PooledNoise", "PushCusum"]
+__all__ = ["RestNoise", "RestForce", "PooledNoise", "PushCusum"]
 
 
 @dataclass
@@ -47,6 +47,40 @@ class RestNoise:
         a = np.asarray(self.samples, dtype=float)
         s = math.sqrt(float(a.var(axis=0, ddof=1).mean()))
         return max(s, self.min_sigma)
+
+
+@dataclass
+class RestForce:
+    """The whole wrist force at rest (three axes): its mean and per-axis spread.
+
+    For a guard on the force's magnitude (a held object lowered onto another):
+    the tare left after zeroing is the mean, the threshold a multiple of the spread.
+    """
+
+    min_sigma: float = 0.2
+    samples: list[tuple[float, float, float]] = field(default_factory=list)
+
+    def add(self, force: tuple[float, ...]) -> None:
+        """One reading of the force (N, base frame)."""
+        self.samples.append((float(force[0]), float(force[1]), float(force[2])))
+
+    def mean(self) -> np.ndarray:
+        """The mean force (N); zero before any sample."""
+        if not self.samples:
+            return np.zeros(3)
+        return np.asarray(self.samples, dtype=float).mean(axis=0)
+
+    def sigma(self) -> float:
+        """The per-axis standard deviation pooled over the three axes (N), at least ``min_sigma``."""
+        if len(self.samples) < 2:
+            return self.min_sigma
+        a = np.asarray(self.samples, dtype=float)
+        return max(math.sqrt(float(a.var(axis=0, ddof=1).mean())), self.min_sigma)
+
+    def exceeded(self, force: tuple[float, ...], floor: float, sigmas: float) -> bool:
+        """Whether ``force``, less the rest mean, is above ``floor`` and ``sigmas`` spreads."""
+        f = np.asarray(force[:3], dtype=float) - self.mean()
+        return float(np.linalg.norm(f)) > max(floor, sigmas * self.sigma())
 
 
 @dataclass

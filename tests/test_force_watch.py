@@ -1,0 +1,57 @@
+"""Contact detection on a noisy wrist force (behaviours.force_watch), on generated readings."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from behaviours.force_watch import PooledNoise, PushCusum, RestForce, RestNoise
+
+
+def test_rest_noise_measures_the_tare_and_spread_with_a_floor() -> None:
+    rng = np.random.default_rng(1)
+    rest = RestNoise()
+    for fx, fy in rng.normal([1.5, -0.5], 1.2, size=(400, 2)):
+        rest.add(fx, fy)
+    assert rest.mean() == pytest.approx([1.5, -0.5], abs=0.2)
+    assert rest.sigma() == pytest.approx(1.2, rel=0.1)
+    quiet = RestNoise()
+    quiet.add(0.0, 0.0)
+    quiet.add(0.01, 0.0)
+    assert quiet.sigma() == quiet.min_sigma  # a handful of quiet readings is not believed
+
+
+def test_pooled_noise_is_the_spread_about_each_measurements_own_mean() -> None:
+    rng = np.random.default_rng(2)
+    pooled = PooledNoise()
+    for tare in ([5.0, 0.0], [-3.0, 2.0], [0.0, 0.0]):  # the tare differs after each zero
+        rest = RestNoise()
+        for fx, fy in rng.normal(tare, 0.8, size=(12, 2)):
+            rest.add(fx, fy)
+        pooled.add(rest)
+    assert pooled.dof == 3 * 2 * 11
+    assert pooled.sigma() == pytest.approx(0.8, rel=0.2)
+
+
+def test_cusum_catches_a_steady_light_push_and_dates_it_back() -> None:
+    rng = np.random.default_rng(3)
+    cusum = PushCusum(drift=2.0, limit=8 * 1.2, spike=5 * 1.2)
+    pushes = list(rng.normal(0.0, 1.2, 50)) + list(rng.normal(4.4, 1.2, 50))  # a can slides
+    alarm = next(i for i, f in enumerate(pushes) if cusum.update(f, abs(f)))
+    assert 50 <= alarm < 60
+    assert 50 - 3 <= alarm - cusum.run_start <= 50 + 1  # where the push began
+    quiet = PushCusum(drift=2.0, limit=8 * 1.2, spike=5 * 1.2)
+    assert not any(quiet.update(f, abs(f)) for f in rng.normal(0.0, 1.2, 2000))
+
+
+def test_rest_force_guard_sits_above_the_measured_noise() -> None:
+    rng = np.random.default_rng(4)
+    rest = RestForce()
+    for f in rng.normal([0.5, 0.0, -1.0], 2.7, size=(12, 3)):
+        rest.add(tuple(f))
+    noisy = rng.normal([0.5, 0.0, -1.0], 2.7, size=(500, 3))
+    # a fixed 6 N guard fires on this noise; the measured one does not, and still stops on 25 N
+    assert sum(float(np.linalg.norm(f)) > 6.0 for f in noisy) > 50
+    assert sum(rest.exceeded(tuple(f), 6.0, 6.0) for f in noisy) <= 2
+    assert rest.exceeded((0.5, 0.0, 24.0), 6.0, 6.0)
+    assert not RestForce().exceeded((0.0, 0.0, 5.9), 6.0, 6.0)  # unmeasured: the floor alone
