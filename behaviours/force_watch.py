@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
@@ -20,62 +21,54 @@ __all__ = ["RestNoise", "RestForce", "PooledNoise", "PushCusum"]
 
 
 @dataclass
-class RestNoise:
-    """The lateral force at rest: its mean (the tare left after zeroing) and its spread.
+class _AtRest:
+    """Force readings at rest on ``AXES`` axes: their mean (the tare left after zeroing)
+    and their spread, pooled over the axes.
 
     ``min_sigma`` floors the spread (a handful of samples can look quieter than
     the sensor is).
     """
 
+    AXES: ClassVar[int] = 2
     min_sigma: float = 0.2
-    samples: list[tuple[float, float]] = field(default_factory=list)
+    samples: list[tuple[float, ...]] = field(default_factory=list)
+
+    def mean(self) -> np.ndarray:
+        """The mean force (N); zero before any sample."""
+        if not self.samples:
+            return np.zeros(self.AXES)
+        return np.asarray(self.samples, dtype=float).mean(axis=0)
+
+    def sigma(self) -> float:
+        """The per-axis standard deviation pooled over the axes (N), at least ``min_sigma``."""
+        if len(self.samples) < 2:
+            return self.min_sigma
+        a = np.asarray(self.samples, dtype=float)
+        return max(math.sqrt(float(a.var(axis=0, ddof=1).mean())), self.min_sigma)
+
+
+@dataclass
+class RestNoise(_AtRest):
+    """The lateral force at rest (x and y): the tare and noise of the probes' guards."""
 
     def add(self, fx: float, fy: float) -> None:
         """One reading of the lateral force (N, base frame)."""
         self.samples.append((float(fx), float(fy)))
 
-    def mean(self) -> np.ndarray:
-        """The mean lateral force (N); zero before any sample."""
-        if not self.samples:
-            return np.zeros(2)
-        return np.asarray(self.samples, dtype=float).mean(axis=0)
-
-    def sigma(self) -> float:
-        """The per-axis standard deviation pooled over x and y (N), at least ``min_sigma``."""
-        if len(self.samples) < 2:
-            return self.min_sigma
-        a = np.asarray(self.samples, dtype=float)
-        s = math.sqrt(float(a.var(axis=0, ddof=1).mean()))
-        return max(s, self.min_sigma)
-
 
 @dataclass
-class RestForce:
+class RestForce(_AtRest):
     """The whole wrist force at rest (three axes): its mean and per-axis spread.
 
     For a guard on the force's magnitude (a held object lowered onto another):
     the tare left after zeroing is the mean, the threshold a multiple of the spread.
     """
 
-    min_sigma: float = 0.2
-    samples: list[tuple[float, float, float]] = field(default_factory=list)
+    AXES: ClassVar[int] = 3
 
     def add(self, force: tuple[float, ...]) -> None:
         """One reading of the force (N, base frame)."""
         self.samples.append((float(force[0]), float(force[1]), float(force[2])))
-
-    def mean(self) -> np.ndarray:
-        """The mean force (N); zero before any sample."""
-        if not self.samples:
-            return np.zeros(3)
-        return np.asarray(self.samples, dtype=float).mean(axis=0)
-
-    def sigma(self) -> float:
-        """The per-axis standard deviation pooled over the three axes (N), at least ``min_sigma``."""
-        if len(self.samples) < 2:
-            return self.min_sigma
-        a = np.asarray(self.samples, dtype=float)
-        return max(math.sqrt(float(a.var(axis=0, ddof=1).mean())), self.min_sigma)
 
     def exceeded(self, force: tuple[float, ...], floor: float, sigmas: float) -> bool:
         """Whether ``force``, less the rest mean, is above ``floor`` and ``sigmas`` spreads."""

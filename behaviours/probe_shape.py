@@ -343,14 +343,14 @@ class ProbeLine(DrivesArm):
         self.cusum: PushCusum | None = None
         self.poses: deque[Pose] = deque(maxlen=128)
         self.heading = geo.unit(end - start)
-        self.scan_path: tuple[np.ndarray, np.ndarray] | None = None
+        self.scan_end: np.ndarray | None = None
         return legs
 
     def _scanned(self, leg: Leg, start: Pose, end: Pose, touched: bool) -> None:
-        """Keep where the scan actually ran (the envelope may have moved its start or end)."""
+        """Keep where the scan actually ended (the envelope may have ended it early)."""
         super()._scanned(leg, start, end, touched)
         if leg.role is LegRole.SCAN:
-            self.scan_path = (start.xyz.copy(), end.xyz.copy())
+            self.scan_end = end.xyz[:2].copy()
 
     def _off_plan(self, line: pp.QueuedLine) -> str | None:
         """Why the arm, at the end of the moves before the scan, is not at the probe's start.
@@ -364,10 +364,10 @@ class ProbeLine(DrivesArm):
         assert s is not None
         a = self.rig.arm.tcp_pose().xyz
         if abs(float(a[2]) - s.probe_z) > self.params.plan_tolerance:
-            return f"it ran at z {a[2]:.3f}, not {s.probe_z:.3f}"
+            return f"its descent ended at z {a[2]:.3f}, not {s.probe_z:.3f}"
         off = float(np.linalg.norm(a[:2] - line.start))
         if off > self.params.plan_tolerance:
-            return f"it began {off * 100:.0f} cm from its start"
+            return f"its moves ended {off * 100:.0f} cm from its start"
         return None
 
     def _zero_legs(self) -> list[Leg]:
@@ -497,8 +497,8 @@ class ProbeLine(DrivesArm):
             if self.params.stop_on_contact:
                 s.queue.clear()  # found: converge on it
         elif r is LegOutcome.DONE:
-            assert self.scan_path is not None
-            end = self.scan_path[1][:2]  # where the envelope may have ended the line
+            assert self.scan_end is not None
+            end = self.scan_end
             rec = sf.ProbeRecord(
                 tuple(map(float, line.start)),
                 tuple(geo.unit(line.end - line.start)),
