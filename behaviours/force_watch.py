@@ -17,7 +17,7 @@ from typing import ClassVar
 
 import numpy as np
 
-__all__ = ["RestNoise", "RestForce", "PooledNoise", "PushCusum"]
+__all__ = ["RestNoise", "RestForce", "PooledNoise", "PushCusum", "paced_speed"]
 
 
 @dataclass
@@ -134,3 +134,18 @@ class PushCusum:
         else:
             self.run_start += 1
         return self.total > self.limit
+
+
+def paced_speed(speed: float, sigma: float, slow_noise: float, min_speed: float) -> float:
+    """A guarded scan's speed for a sensor of noise ``sigma``: ``speed`` up to ``slow_noise``,
+    slower in proportion above it, never below ``min_speed`` (nor above ``speed``).
+
+    A CUSUM alarms after a push of about its level, a multiple of the noise; an
+    object that slides away under the probe resists with a fixed friction, so the
+    time to the alarm, and at a fixed speed the distance the object is pushed,
+    grows with the noise. Slowing the scan in proportion keeps that distance what
+    it is at ``slow_noise``. ``slow_noise`` 0: never slower.
+    """
+    if slow_noise <= 0 or sigma <= slow_noise:
+        return speed
+    return max(speed * slow_noise / sigma, min(min_speed, speed))

@@ -43,7 +43,7 @@ class RankGraspsParams:
         0.06, "An arm corridor this close to the basket's walls is blocked (m)."
     )
     lying_length: float = _doc(
-        0.13,
+        0.16,
         "A fitted rectangle at least this long (m) is an object lying on its side, too low "
         "for a lateral grasp: grasped from above, jaws across its width, first (0: off).",
     )

@@ -38,6 +38,7 @@ __all__ = [
     "top_candidates",
     "rank_by_free_space",
     "replanned",
+    "without_top",
     "turned_square",
     "measured_outline",
     "depth_along",
@@ -210,7 +211,7 @@ class Ranking:
     approach_distance: float = 0.22
     basket_margin: float = 0.06
     free_weight: float = 1.0
-    lying_length: float = 0.13
+    lying_length: float = 0.16
 
 
 @dataclass(frozen=True)
@@ -404,6 +405,15 @@ def replanned(
     if free is not None and ws is not None:
         rest = rank_by_free_space(rest, r, free, ws)
     return done + rest
+
+
+def without_top(session: GraspSession) -> int:
+    """Drop the grasps from above not tried yet (the object stands); how many were dropped."""
+    done = session.cands[: session.index + 1]
+    rest = session.cands[session.index + 1 :]
+    kept = [c for c in rest if c.kind is not GraspKind.TOP]
+    session.cands = done + kept
+    return len(rest) - len(kept)
 
 
 def turned_square(shape: sf.Shape) -> sf.Shape | None:

@@ -20,14 +20,14 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from behaviours import geometry as geo
 from behaviours import probe_plan as pp
 from behaviours import shape_fit as sf
-from behaviours.force_watch import PushCusum, RestNoise
+from behaviours.force_watch import PushCusum, RestNoise, paced_speed
 from behaviours.motion import (
     TRANSIT_ACCEL,
     DrivesArm,
@@ -201,6 +201,13 @@ class ProbeLineParams(LeaveProbedObjectParams):
     spike_sigmas: float = _doc(
         5.0, "One reading's lateral force above this many rest standard deviations is a contact."
     )
+    slow_noise: float = _doc(
+        1.5,
+        "Above this measured F/T noise (N, rest standard deviation) the scan slows in "
+        "proportion, down to min_scan_speed: the CUSUM's alarm level grows with the noise, "
+        "and so would the distance an object is pushed before it alarms (0: never).",
+    )
+    min_scan_speed: float = _doc(0.02, "The slowest scan the noise may ask for (m/s).")
     landing_threshold: float = _doc(6.0, "Force (N) that aborts a descent to the probe height.")
     transit_guard: float = _doc(12.0, "Force (N) that stops a transit move (it met something).")
     settle: float = _doc(0.1, "Rig seconds at rest before zeroing the F/T sensor.")
@@ -407,6 +414,13 @@ class ProbeLine(DrivesArm):
             self.session.ft_noise.add(self.rest)
         return True
 
+    def _scan_speed(self) -> float:
+        """``scan_speed``, slowed for a noisy sensor (:func:`~behaviours.force_watch.paced_speed`)."""
+        p = self.params
+        if p.rest_samples <= 0:
+            return p.scan_speed
+        return paced_speed(p.scan_speed, self._sigma(), p.slow_noise, p.min_scan_speed)
+
     def _sigma(self) -> float:
         """The noise of the wrist force: pooled over the session's rest measurements."""
         if self.session is not None and self.session.ft_noise.dof > 0:
@@ -463,7 +477,7 @@ class ProbeLine(DrivesArm):
             why = self._off_plan(line)
             if why is None:
                 self.scanning = True
-                self.runner = self.run_legs([self.scan_leg])
+                self.runner = self.run_legs([replace(self.scan_leg, speed=self._scan_speed())])
                 return Status.RUNNING
             s.last = None
             s.notes.append(f"{line.kind.value} probe not scanned: {why}")
@@ -673,6 +687,11 @@ class FitOutlineParams:
     cluster_radius: float = _doc(
         0.14, "Contacts this close to the first one belong to its object (m; a long fit)."
     )
+    max_outline: float = _doc(
+        0.30,
+        "An outline still longer than this after trimming (m) is refused: no object of the "
+        "set is (the windex lying on its side is 27 cm long).",
+    )
 
 
 class FitOutline(BlindBehaviour):
@@ -682,7 +701,7 @@ class FitOutline(BlindBehaviour):
     ``center``, ``grasp_z`` and ``approach`` (the radial direction, for trees
     that feed the paper's lattice instead). FAILURE when fewer than three
     probes touched, or when the outline is no object of the set (thinner than
-    ``min_width`` or longer than ``max_length``).
+    ``min_width``, wider than ``max_length`` or longer than ``max_outline``).
     """
 
     NAME = "FitOutline"
@@ -715,8 +734,8 @@ class FitOutline(BlindBehaviour):
             return self.fail(f"only {s.hits} probe contacts: cannot fit the object's outline")
         shape = fit.shape
         doubtful = fit.rms > p.max_rms or not (0.02 <= shape.width <= 0.3)
-        if not p.min_width <= shape.width <= p.max_length:
-            # No object of the set is that thin (or that wide): the probes met something
+        if not (p.min_width <= shape.width <= p.max_length and shape.length <= p.max_outline):
+            # No object of the set is that thin (that wide, that long): the probes met something
             # the model cannot explain (an object pushed while probed). Grasping such an
             # outline only closes on air; fail, so the tree books it and looks again.
             return self.fail(

@@ -21,6 +21,7 @@ import numpy as np
 
 from behaviours import geometry as geo
 from behaviours import grasp_plan as gp
+from behaviours.force_watch import RestForce
 from behaviours.motion import (
     TRANSIT_ACCEL,
     DrivesArm,
@@ -396,17 +397,39 @@ class CloseOnObjectParams(GraspMoveParams):
     approach_speed: float = _doc(0.08, "Final approach speed (m/s).")
     force: float = _doc(60.0, "Grip force (N).")
     top_force: float = _doc(
-        15.0, "A grasp from above stops its descent at this force on the wrist F/T (N)."
+        15.0,
+        "A grasp from above stops its descents where the wrist force, less its mean at "
+        "rest, exceeds this (N).",
+    )
+    rest_samples: int = _doc(
+        12,
+        "A grasp from above reads the F/T at rest this many ticks before its descents; "
+        "their mean is tared off and their spread raises the guard (0: top_force alone).",
+    )
+    guard_sigmas: float = _doc(
+        6.0, "The guard of a grasp from above is at least this many rest spreads (N/N)."
+    )
+    top_descent_speed: float = _doc(
+        0.04,
+        "A grasp from above descends to its pre-grasp at this speed (m/s), guarded: at "
+        "0.08 m/s the palm landing on a standing bottle's top passed the safety layer's 100 N "
+        "before the guard stopped it.",
     )
 
 
 class CloseOnObject(_AttemptStep):
     """Down to the pre-grasp, open, approach the target, close: the jaws close once.
 
-    A grasp from above zeroes the wrist F/T first and stops its descent where
-    the force exceeds ``top_force`` (it landed on the object). SUCCESS when the
-    jaws closed (or the descent was stopped): the width check decides; a
-    descent to the pre-grasp that cannot start skips the candidate.
+    A grasp from above opens the jaws over the target, zeroes the wrist F/T,
+    reads it at rest, and guards both descents by the force
+    (:class:`~behaviours.force_watch.RestForce`, ``top_force``). A descent to
+    the pre-grasp (10 cm above the table) stopped by the force met an object
+    standing taller than a lying one: the outline was long, but the object is
+    upright. The remaining grasps from above are dropped and the lateral ones
+    come next, instead of pressing on its top. A stopped approach to the
+    target landed on the object: the width check decides. SUCCESS when the
+    jaws closed (or the approach was stopped); a descent to the pre-grasp
+    that cannot start skips the candidate.
     """
 
     NAME = "CloseOnObject"
@@ -414,27 +437,40 @@ class CloseOnObject(_AttemptStep):
     NEEDS = ("arm", "gripper")
 
     def legs(self, s: gp.GraspSession, poses: gp.GraspPoses) -> list[Leg]:
-        """Down, open, (settle and zero), approach, close."""
+        """Down, open, approach, close (from above: open, settle, zero, read at rest first)."""
         p = self.params
-        zero: list[Leg] = []
-        guard = None
         ft = getattr(self.rig, "ft", None)
+        down_speed = p.transit_speed
+        before: list[Leg] = []
+        guard = None
         if poses.candidate.kind is gp.GraspKind.TOP and ft is not None:
-            zero = [action_leg(None, "settle", dwell=0.1), action_leg(ft.zero, "zero F/T")]
+            at_rest = RestForce()
+
+            def sampled() -> bool:
+                at_rest.add(ft.wrench().force)
+                return len(at_rest.samples) >= p.rest_samples
 
             def guard() -> bool:
-                return ft.wrench().force_magnitude > p.top_force
+                return at_rest.exceeded(ft.wrench().force, p.top_force, p.guard_sigmas)
 
+            before = [
+                self.jaws(True, p.force),
+                action_leg(None, "settle", dwell=0.1),
+                action_leg(ft.zero, "zero F/T"),
+                *([action_leg(None, "F/T at rest", until=sampled)] if p.rest_samples > 0 else []),
+            ]
+            down_speed = p.top_descent_speed
         return [
+            *before,
             Leg(
                 poses.pre,
-                p.transit_speed,
+                down_speed,
                 p.accel,
+                guard=guard,
                 label="down to pre-grasp",
                 role=LegRole.PRE_GRASP_DOWN,
             ),
-            self.jaws(True, p.force),
-            *zero,
+            *([] if before else [self.jaws(True, p.force)]),
             Leg(poses.grasp, p.approach_speed, p.accel, guard=guard, label="approach"),
             self.jaws(False, p.force),
         ]
@@ -443,14 +479,27 @@ class CloseOnObject(_AttemptStep):
         """Closed (or stopped on the object): one attempt more; SUCCESS."""
         s = self.session
         leg = self.runner.current
-        if r is LegOutcome.ERROR and leg is not None and leg.role is LegRole.PRE_GRASP_DOWN:
+        down = leg is not None and leg.role is LegRole.PRE_GRASP_DOWN
+        if r is LegOutcome.ERROR and down:
             s.skipped += 1
             return declined(self, f"grasp candidate {s.candidate.label}: {self.runner.error}")
         s.touched = True
+        if r is LegOutcome.GUARDED and down:
+            return self._stands(s)
         if r is LegOutcome.ERROR:
             return declined(self, f"grasp candidate {s.candidate.label}: {self.runner.error}")
         s.attempts += 1
         return Status.SUCCESS
+
+    def _stands(self, s: gp.GraspSession) -> Status:
+        """The descent from above met the object high: drop the grasps from above."""
+        dropped = gp.without_top(s)
+        z = float(self.rig.arm.tcp_pose().xyz[2]) - float(self.rig.workspace.table_z)
+        return declined(
+            self,
+            f"grasp candidate {s.candidate.label}: met the object {z * 100:.0f} cm above the "
+            f"table, standing; {dropped} grasps from above dropped, lateral grasps next",
+        )
 
 
 @dataclass(frozen=True)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from behaviours.force_watch import PooledNoise, PushCusum, RestForce, RestNoise
+from behaviours.force_watch import PooledNoise, PushCusum, RestForce, RestNoise, paced_speed
 
 
 def test_rest_noise_measures_the_tare_and_spread_with_a_floor() -> None:
@@ -55,3 +55,13 @@ def test_rest_force_guard_sits_above_the_measured_noise() -> None:
     assert sum(rest.exceeded(tuple(f), 6.0, 6.0) for f in noisy) <= 2
     assert rest.exceeded((0.5, 0.0, 24.0), 6.0, 6.0)
     assert not RestForce().exceeded((0.0, 0.0, 5.9), 6.0, 6.0)  # unmeasured: the floor alone
+
+
+def test_a_noisy_sensor_paces_the_scan_so_the_push_before_the_alarm_stays_the_same() -> None:
+    assert paced_speed(0.08, 1.2, 1.5, 0.02) == 0.08  # the UR10e's own noise: full speed
+    slow = paced_speed(0.08, 3.6, 1.5, 0.02)
+    assert slow == pytest.approx(0.08 * 1.5 / 3.6)
+    assert slow * 3.6 == pytest.approx(0.08 * 1.5)  # speed x noise: the distance pushed
+    assert paced_speed(0.08, 50.0, 1.5, 0.02) == 0.02
+    assert paced_speed(0.01, 50.0, 1.5, 0.02) == 0.01  # never faster than asked
+    assert paced_speed(0.08, 3.6, 0.0, 0.02) == 0.08

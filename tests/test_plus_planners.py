@@ -107,6 +107,16 @@ def test_a_long_rectangle_is_grasped_from_above_first_jaws_across_its_width() ->
     assert len(gp.top_candidates(standing, RANKING, lying=True)) == 5
 
 
+def test_a_standing_object_drops_the_grasps_from_above_not_tried_yet() -> None:
+    lying = sf.Shape("rect", (0.0, 0.6), 0.0, 0.19, 0.06)
+    lateral = gp.grasp_candidates(lying, max_opening=0.15, min_clearance=0.012)
+    cands = gp.top_candidates(lying, RANKING) + lateral
+    s = gp.GraspSession(lying, 0.09, RANKING, list(cands), index=0)
+    assert gp.without_top(s) == 4
+    assert s.cands == [cands[0], *lateral]
+    assert gp.without_top(s) == 0
+
+
 def test_an_approach_through_the_basket_ranks_last() -> None:
     ws = Workspace()
     to_basket = gp.GraspCandidate((-1.0, 0.0), (0.3, 0.35), 0.06, 0.04, 1.0, "towards basket")

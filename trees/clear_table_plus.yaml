@@ -46,6 +46,10 @@ params:
     type: float
     default: 0.08
     doc: F/T scan speed of the probes (m/s)
+  slow_noise:
+    type: float
+    default: 1.5
+    doc: above this F/T noise measured at rest (N) the probes scan slower in proportion (0 never)
   probe_height:
     type: float
     default: 0.05
@@ -157,6 +161,7 @@ root:
                                                     name: Localize
                                                     params:
                                                       scan_speed: "${scan_speed}"
+                                                      slow_noise: "${slow_noise}"
                                                       probe_height: "${probe_height}"
                                                       grasp_height: "${grasp_height}"
                                                     remap:

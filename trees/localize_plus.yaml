@@ -15,6 +15,10 @@ params:
     type: float
     default: 0.08
     doc: guarded F/T scan speed (m/s)
+  slow_noise:
+    type: float
+    default: 1.5
+    doc: above this F/T noise measured at rest (N) the scans slow in proportion (0 never)
   probe_height:
     type: float
     default: 0.05
@@ -44,7 +48,7 @@ root:
               child:
                 behaviour: ProbeLine
                 name: SearchLine
-                params: {scan_speed: "${scan_speed}", stop_on_contact: true}
+                params: {scan_speed: "${scan_speed}", slow_noise: "${slow_noise}", stop_on_contact: true}
                 outputs: {probe: probe, plus_memory: /plus_memory}
       - behaviour: PlanProbeRound
         name: PlanRound1
@@ -59,7 +63,7 @@ root:
               child:
                 behaviour: ProbeLine
                 name: Round1Line
-                params: {scan_speed: "${scan_speed}"}
+                params: {scan_speed: "${scan_speed}", slow_noise: "${slow_noise}"}
                 outputs: {probe: probe, plus_memory: /plus_memory}
       - behaviour: PlanProbeRound
         name: PlanRound2
@@ -74,7 +78,7 @@ root:
               child:
                 behaviour: ProbeLine
                 name: Round2Line
-                params: {scan_speed: "${scan_speed}"}
+                params: {scan_speed: "${scan_speed}", slow_noise: "${slow_noise}"}
                 outputs: {probe: probe, plus_memory: /plus_memory}
       - behaviour: PlanProbeRound
         name: PlanRound3
@@ -89,7 +93,7 @@ root:
               child:
                 behaviour: ProbeLine
                 name: Round3Line
-                params: {scan_speed: "${scan_speed}"}
+                params: {scan_speed: "${scan_speed}", slow_noise: "${slow_noise}"}
                 outputs: {probe: probe, plus_memory: /plus_memory}
       - behaviour: LeaveProbedObject
         name: LeaveObject

@@ -270,8 +270,10 @@ class RGSimServer:
                     self.held = False
                 super().callback_disconnected(exc)
 
-            async def handle_request(self) -> None:
-                pdu = self.last_pdu
+            async def handle_request(self, *args: Any) -> None:
+                # pymodbus up to 3.16.2 calls handle_request() and reads last_pdu;
+                # 3.16.3 passes (pdu, addr).
+                pdu = args[0] if args else self.last_pdu
                 if pdu is None:
                     return
                 count = int(getattr(pdu, "count", 1) or 1)
@@ -280,7 +282,7 @@ class RGSimServer:
                     return  # no reply: the client times out
                 if owner.reply_delay > 0:
                     await asyncio.sleep(owner.reply_delay)
-                await super().handle_request()
+                await super().handle_request(*args)
 
         class ComputeBoxServer(ModbusTcpServer):
             def callback_new_connection(self) -> ComputeBoxHandler:
