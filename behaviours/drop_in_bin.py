@@ -15,7 +15,7 @@ import numpy as np
 
 from behaviours import geometry as geo
 from behaviours.basket import GripperFootprint, Placed, choose_drop, drop_spot, drop_turns
-from behaviours.force_watch import RestForce
+from behaviours.legs import zeroed_at_rest
 from behaviours.motion import (
     TRANSIT_ACCEL,
     TRANSIT_SPEED,
@@ -163,16 +163,9 @@ def lower_into_basket(
     )
     lower_guard = guard
     if ft is not None:
-        legs += [action_leg(None, "settle", dwell=0.1), action_leg(ft.zero, "zero F/T")]
         samples, sigmas = rest
-        at_rest = RestForce()
-        if samples > 0:
-
-            def sampled() -> bool:
-                at_rest.add(ft.wrench().force)
-                return len(at_rest.samples) >= samples
-
-            legs.append(action_leg(None, "measure F/T at rest", until=sampled))
+        at_rest, zero = zeroed_at_rest(ft, samples)
+        legs += zero
 
         def lower_guard() -> bool:
             return guard() or at_rest.exceeded(ft.wrench().force, place_force, sigmas)

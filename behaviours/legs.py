@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from behaviours.force_watch import RestForce
 from hardware.interfaces import Pose, quat_slerp
 
 __all__ = [
@@ -30,6 +31,7 @@ __all__ = [
     "LegRunner",
     "gripper_idle",
     "raised_clear",
+    "zeroed_at_rest",
 ]
 
 #: How far above the envelope's slow zone a line that crosses it is split (m).
@@ -116,6 +118,25 @@ def action_leg(
 ) -> Leg:
     """A leg that runs ``action`` and waits (``dwell`` seconds, then until ``until()``)."""
     return Leg(None, label=label, action=action, until=until, dwell=dwell, timeout=timeout)
+
+
+def zeroed_at_rest(ft: Any, samples: int, settle: float = 0.1) -> tuple[RestForce, list[Leg]]:
+    """Legs that settle, zero the wrist F/T and read it at rest ``samples`` ticks.
+
+    The :class:`~behaviours.force_watch.RestForce` they fill is returned with them:
+    a later leg's guard tares its mean off and sets its threshold from its spread
+    (with ``samples`` 0 it stays empty, and the guard falls back on its floor).
+    """
+    at_rest = RestForce()
+    legs = [action_leg(None, "settle", dwell=settle), action_leg(ft.zero, "zero F/T")]
+    if samples > 0:
+
+        def sampled() -> bool:
+            at_rest.add(ft.wrench().force)
+            return len(at_rest.samples) >= samples
+
+        legs.append(action_leg(None, "measure F/T at rest", until=sampled))
+    return at_rest, legs
 
 
 def _along(a: Pose, b: Pose, s: float) -> Pose:

@@ -21,7 +21,7 @@ import numpy as np
 
 from behaviours import geometry as geo
 from behaviours import grasp_plan as gp
-from behaviours.force_watch import RestForce
+from behaviours.legs import zeroed_at_rest
 from behaviours.motion import (
     TRANSIT_ACCEL,
     DrivesArm,
@@ -444,21 +444,12 @@ class CloseOnObject(_AttemptStep):
         before: list[Leg] = []
         guard = None
         if poses.candidate.kind is gp.GraspKind.TOP and ft is not None:
-            at_rest = RestForce()
-
-            def sampled() -> bool:
-                at_rest.add(ft.wrench().force)
-                return len(at_rest.samples) >= p.rest_samples
+            at_rest, zero = zeroed_at_rest(ft, p.rest_samples)
 
             def guard() -> bool:
                 return at_rest.exceeded(ft.wrench().force, p.top_force, p.guard_sigmas)
 
-            before = [
-                self.jaws(True, p.force),
-                action_leg(None, "settle", dwell=0.1),
-                action_leg(ft.zero, "zero F/T"),
-                *([action_leg(None, "F/T at rest", until=sampled)] if p.rest_samples > 0 else []),
-            ]
+            before = [self.jaws(True, p.force), *zero]
             down_speed = p.top_descent_speed
         return [
             *before,
