@@ -17,7 +17,7 @@ from typing import ClassVar
 
 import numpy as np
 
-__all__ = ["RestNoise", "RestForce", "PooledNoise", "PushCusum", "paced_speed"]
+__all__ = ["RestNoise", "RestForce", "PooledNoise", "PushCusum", "paced_speed", "rest_count"]
 
 
 @dataclass
@@ -103,6 +103,12 @@ class PooledNoise:
             return self.min_sigma
         return max(math.sqrt(self.squares / self.dof), self.min_sigma)
 
+    def sigma_with(self, rest: RestNoise) -> float:
+        """The pooled standard deviation as it would be with ``rest`` added (N)."""
+        pooled = PooledNoise(self.min_sigma, self.squares, self.dof)
+        pooled.add(rest)
+        return pooled.sigma()
+
 
 @dataclass
 class PushCusum:
@@ -149,3 +155,17 @@ def paced_speed(speed: float, sigma: float, slow_noise: float, min_speed: float)
     if slow_noise <= 0 or sigma <= slow_noise:
         return speed
     return max(speed * slow_noise / sigma, min(min_speed, speed))
+
+
+def rest_count(samples: int, sigma: float, slow_noise: float, max_samples: int) -> int:
+    """How many rest readings a probe takes for a sensor of noise ``sigma``.
+
+    The tare is the mean of the rest readings, off by ``sigma / sqrt(n)``, and that
+    error adds to the push the CUSUM sums against its fixed drift. Up to
+    ``slow_noise`` the probe takes ``samples``; above it, as many more as keep the
+    tare's error what it is at ``slow_noise`` (``samples * (sigma / slow_noise)**2``),
+    at most ``max_samples``. ``slow_noise`` 0: always ``samples``.
+    """
+    if slow_noise <= 0 or sigma <= slow_noise:
+        return samples
+    return max(samples, min(max_samples, math.ceil(samples * (sigma / slow_noise) ** 2)))

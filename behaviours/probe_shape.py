@@ -27,7 +27,7 @@ import numpy as np
 from behaviours import geometry as geo
 from behaviours import probe_plan as pp
 from behaviours import shape_fit as sf
-from behaviours.force_watch import PushCusum, RestNoise, paced_speed
+from behaviours.force_watch import PushCusum, RestNoise, paced_speed, rest_count
 from behaviours.motion import (
     TRANSIT_ACCEL,
     DrivesArm,
@@ -208,6 +208,11 @@ class ProbeLineParams(LeaveProbedObjectParams):
         "and so would the distance an object is pushed before it alarms (0: never).",
     )
     min_scan_speed: float = _doc(0.02, "The slowest scan the noise may ask for (m/s).")
+    max_rest_samples: int = _doc(
+        120,
+        "Above slow_noise, up to this many rest readings, so that the tare's error stays what "
+        "it is at slow_noise (rest_samples * (noise / slow_noise)^2; rest_samples: never more).",
+    )
     landing_threshold: float = _doc(6.0, "Force (N) that aborts a descent to the probe height.")
     transit_guard: float = _doc(12.0, "Force (N) that stops a transit move (it met something).")
     settle: float = _doc(0.1, "Rig seconds at rest before zeroing the F/T sensor.")
@@ -405,11 +410,19 @@ class ProbeLine(DrivesArm):
         self.cusum = None
 
     def _rest_sampled(self) -> bool:
-        """Take one rest reading; True once ``rest_samples`` are in."""
+        """Take one rest reading; True once ``rest_samples`` are in, or above ``slow_noise``
+        the more :func:`~behaviours.force_watch.rest_count` asks for."""
         f = self.rig.ft.wrench().force
         self.rest.add(f[0], f[1])
-        if len(self.rest.samples) < self.params.rest_samples:
+        p = self.params
+        n = len(self.rest.samples)
+        if n < p.rest_samples:
             return False
+        if p.max_rest_samples > p.rest_samples:
+            pooled = self.session.ft_noise if self.session is not None else None
+            sigma = pooled.sigma_with(self.rest) if pooled is not None else self.rest.sigma()
+            if n < rest_count(p.rest_samples, sigma, p.slow_noise, p.max_rest_samples):
+                return False
         if self.session is not None:
             self.session.ft_noise.add(self.rest)
         return True

@@ -5,7 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from behaviours.force_watch import PooledNoise, PushCusum, RestForce, RestNoise, paced_speed
+from behaviours.force_watch import (
+    PooledNoise,
+    PushCusum,
+    RestForce,
+    RestNoise,
+    paced_speed,
+    rest_count,
+)
 
 
 def test_rest_noise_measures_the_tare_and_spread_with_a_floor() -> None:
@@ -65,3 +72,25 @@ def test_a_noisy_sensor_paces_the_scan_so_the_push_before_the_alarm_stays_the_sa
     assert paced_speed(0.08, 50.0, 1.5, 0.02) == 0.02
     assert paced_speed(0.01, 50.0, 1.5, 0.02) == 0.01  # never faster than asked
     assert paced_speed(0.08, 3.6, 0.0, 0.02) == 0.08
+
+
+def test_a_noisy_sensor_reads_longer_at_rest_so_the_tare_stays_as_good() -> None:
+    assert rest_count(12, 1.2, 1.5, 120) == 12  # the UR10e's own noise: as before
+    n = rest_count(12, 3.6, 1.5, 120)
+    assert n == 70  # ceil(12 * 2.4^2 = 69.12)
+    assert 3.6 / n**0.5 <= 1.5 / 12**0.5  # the tare's error: no worse than at 1.5 N
+    assert rest_count(12, 50.0, 1.5, 120) == 120
+    assert rest_count(12, 3.6, 1.5, 12) == 12  # max_rest_samples = rest_samples: never more
+    assert rest_count(12, 3.6, 0.0, 120) == 12
+
+
+def test_pooled_noise_can_be_read_with_a_measurement_not_yet_added() -> None:
+    rng = np.random.default_rng(3)
+    pooled, rest = PooledNoise(), RestNoise()
+    for fx, fy in rng.normal(0.0, 1.0, (30, 2)):
+        rest.add(fx, fy)
+    before = (pooled.squares, pooled.dof)
+    s = pooled.sigma_with(rest)
+    assert (pooled.squares, pooled.dof) == before  # not added
+    pooled.add(rest)
+    assert s == pytest.approx(pooled.sigma())

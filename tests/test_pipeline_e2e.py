@@ -85,6 +85,25 @@ def test_baseline_finds_and_bins_the_can() -> None:
     assert not _kinds(res, "skin_contact")
 
 
+def test_the_baseline_scans_an_empty_table_without_false_contacts() -> None:
+    # The paper lowered the F/T sensitivity for the baseline's long moves. Under the
+    # realistic noise a whole table scanned at clear_table's 6 N sees false contacts; at
+    # the baseline's own 9 N it sees none.
+    scene = dataclasses.replace(sim.Scene.default(), objects=[]).with_seed(1)
+    counts = {}
+    for thresholds in ({}, {"force_threshold": "6", "landing_threshold": "6"}):
+        rig = sim.SimRig(scene)
+        try:
+            tree = load_tree("baseline_ee_only", overrides=thresholds or None)
+            res = Runner(tree, rig, max_time=2400.0).run()
+        finally:
+            rig.close()
+        assert res.status == "SUCCESS", _describe(res)
+        counts[bool(thresholds)] = len(_kinds(res, "ft_contact"))
+        py_trees.blackboard.Blackboard.clear()
+    assert counts[False] == 0 and counts[True] >= 1, counts
+
+
 @pytest.mark.parametrize(
     "spec",
     [("block", 0.0), ("windex", 90.0)],

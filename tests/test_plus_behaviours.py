@@ -197,6 +197,7 @@ def test_tree_loads_and_registers_its_behaviours() -> None:
     assert "/plus_memory" in tree.keys
     probes = [n for n in tree.root.iterate() if type(n).__name__ == "ProbeLine"]
     assert len(probes) == 4 and {p.params.slow_noise for p in probes} == {1.5}
+    assert {p.params.max_rest_samples for p in probes} == {120}
     quiet = load_tree("clear_table_plus", {"slow_noise": 0})
     assert {
         n.params.slow_noise for n in quiet.root.iterate() if type(n).__name__ == "ProbeLine"

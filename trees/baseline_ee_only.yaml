@@ -16,6 +16,20 @@ params:
     type: float
     default: 0.08
     doc: F/T scan speed (m/s)
+  force_threshold:
+    type: float
+    default: 9.0
+    doc: >-
+      lateral F/T force (N) that counts as contact. Higher than clear_table's 6 N, as
+      the paper lowered the sensor's sensitivity for the baseline's long moves: a whole
+      empty table scanned at 6 N gives 2-3 false contacts a run; the largest lateral
+      reading of three empty-table scans was 6.7-7.0 N (docs/results.md)
+  landing_threshold:
+    type: float
+    default: 9.0
+    doc: >-
+      F/T force (N) that stops a descent to the probe height, lowered alike: at 6 N
+      noise alone stopped the orthogonal probes' descents in free air
 root:
   sequence:
     name: baseline_ee_only
@@ -41,7 +55,7 @@ root:
                       - subtree:
                           file: localize.yaml
                           name: Localize
-                          params: {scan_speed: "${scan_speed}", max_probes: 20}
+                          params: {scan_speed: "${scan_speed}", force_threshold: "${force_threshold}", landing_threshold: "${landing_threshold}", max_probes: 20}
                           remap:
                             footprint: footprint
                             min_z: min_z

@@ -32,6 +32,10 @@ params:
     type: float
     default: 0.08
     doc: F/T scan speed of the precise localization (m/s)
+  landing_threshold:
+    type: float
+    default: 6.0
+    doc: F/T force (N) that stops the localization's descents to the probe height (landed on something)
 root:
   sequence:
     name: clear_table
@@ -72,7 +76,7 @@ root:
                                 - subtree:
                                     file: localize.yaml
                                     name: Localize
-                                    params: {scan_speed: "${scan_speed}"}
+                                    params: {scan_speed: "${scan_speed}", landing_threshold: "${landing_threshold}"}
                                     remap:
                                       footprint: footprint
                                       min_z: min_z

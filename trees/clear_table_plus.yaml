@@ -50,6 +50,10 @@ params:
     type: float
     default: 1.5
     doc: above this F/T noise measured at rest (N) the probes scan slower in proportion (0 never)
+  max_rest_samples:
+    type: int
+    default: 120
+    doc: above slow_noise the probes read the F/T at rest longer, up to this many ticks, so the tare stays as good as at slow_noise (12 never)
   probe_height:
     type: float
     default: 0.05
@@ -162,6 +166,7 @@ root:
                                                     params:
                                                       scan_speed: "${scan_speed}"
                                                       slow_noise: "${slow_noise}"
+                                                      max_rest_samples: "${max_rest_samples}"
                                                       probe_height: "${probe_height}"
                                                       grasp_height: "${grasp_height}"
                                                     remap:

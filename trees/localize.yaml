@@ -19,6 +19,10 @@ params:
     type: float
     default: 6.0
     doc: lateral F/T force (N) that counts as contact (5 standard deviations of the UR10e's force noise, docs/sim.md)
+  landing_threshold:
+    type: float
+    default: 6.0
+    doc: F/T force (N) that stops a descent to the probe height (it landed on something)
   probe_drop:
     type: float
     default: 0.02
@@ -47,6 +51,7 @@ root:
                   params:
                     scan_speed: "${scan_speed}"
                     force_threshold: "${force_threshold}"
+                    landing_threshold: "${landing_threshold}"
                     probe_drop: "${probe_drop}"
                   inputs: {footprint: footprint}
                   outputs: {p1: p1, v1: v1, probe_z: probe_z, scan_state: scan_state}
@@ -55,6 +60,7 @@ root:
                   params:
                     scan_speed: "${scan_speed}"
                     force_threshold: "${force_threshold}"
+                    landing_threshold: "${landing_threshold}"
                     probe_drop: "${probe_drop}"
                   inputs: {footprint: footprint, p1: p1, v1: v1, probe_z: probe_z}
                   outputs: {p2: p2, v2: v2}

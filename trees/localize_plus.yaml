@@ -19,6 +19,10 @@ params:
     type: float
     default: 1.5
     doc: above this F/T noise measured at rest (N) the scans slow in proportion (0 never)
+  max_rest_samples:
+    type: int
+    default: 120
+    doc: above slow_noise the probes read the F/T at rest longer, up to this many ticks, so the tare stays as good as at slow_noise (12 never)
   probe_height:
     type: float
     default: 0.05
@@ -48,7 +52,7 @@ root:
               child:
                 behaviour: ProbeLine
                 name: SearchLine
-                params: {scan_speed: "${scan_speed}", slow_noise: "${slow_noise}", stop_on_contact: true}
+                params: {scan_speed: "${scan_speed}", slow_noise: "${slow_noise}", max_rest_samples: "${max_rest_samples}", stop_on_contact: true}
                 outputs: {probe: probe, plus_memory: /plus_memory}
       - behaviour: PlanProbeRound
         name: PlanRound1
@@ -63,7 +67,7 @@ root:
               child:
                 behaviour: ProbeLine
                 name: Round1Line
-                params: {scan_speed: "${scan_speed}", slow_noise: "${slow_noise}"}
+                params: {scan_speed: "${scan_speed}", slow_noise: "${slow_noise}", max_rest_samples: "${max_rest_samples}"}
                 outputs: {probe: probe, plus_memory: /plus_memory}
       - behaviour: PlanProbeRound
         name: PlanRound2
@@ -78,7 +82,7 @@ root:
               child:
                 behaviour: ProbeLine
                 name: Round2Line
-                params: {scan_speed: "${scan_speed}", slow_noise: "${slow_noise}"}
+                params: {scan_speed: "${scan_speed}", slow_noise: "${slow_noise}", max_rest_samples: "${max_rest_samples}"}
                 outputs: {probe: probe, plus_memory: /plus_memory}
       - behaviour: PlanProbeRound
         name: PlanRound3
@@ -93,7 +97,7 @@ root:
               child:
                 behaviour: ProbeLine
                 name: Round3Line
-                params: {scan_speed: "${scan_speed}", slow_noise: "${slow_noise}"}
+                params: {scan_speed: "${scan_speed}", slow_noise: "${slow_noise}", max_rest_samples: "${max_rest_samples}"}
                 outputs: {probe: probe, plus_memory: /plus_memory}
       - behaviour: LeaveProbedObject
         name: LeaveObject
