@@ -228,6 +228,14 @@ class ProbeLineParams(LeaveProbedObjectParams):
         "start or the probe height is not scanned.",
     )
 
+    def scan_guard(self, sigma: float) -> PushCusum:
+        """The scan's contact guard for a sensor of measured noise ``sigma`` (N)."""
+        return PushCusum(
+            drift=self.push_drift,
+            limit=max(self.force_threshold, self.push_sigmas * sigma),
+            spike=max(self.force_threshold, self.spike_sigmas * sigma),
+        )
+
 
 class ProbeLine(DrivesArm):
     """Run the session's next probe line: rise, over its start, zero, down, guarded scan.
@@ -444,14 +452,8 @@ class ProbeLine(DrivesArm):
         """The scan guard (the fixed threshold, or the rest-calibrated CUSUM)."""
         if self.params.rest_samples <= 0:
             return self._touched_fixed()
-        p = self.params
         if self.cusum is None:
-            sigma = self._sigma()
-            self.cusum = PushCusum(
-                drift=p.push_drift,
-                limit=max(p.force_threshold, p.push_sigmas * sigma),
-                spike=max(p.force_threshold, p.spike_sigmas * sigma),
-            )
+            self.cusum = self.params.scan_guard(self._sigma())
             self.tare = self.rest.mean()
         f = np.asarray(self.rig.ft.wrench().force[:2], dtype=float) - self.tare
         self.poses.append(self.rig.arm.tcp_pose())

@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from behaviours.force_watch import PushCusum, paced_speed
+from behaviours.force_watch import paced_speed
 from behaviours.probe_shape import ProbeLineParams
 
 
@@ -35,11 +35,7 @@ def false_alarm_rate(
     alarms = 0
     for _ in range(trials):
         tare = rng.normal(0.0, sigma, (rest, 2)).mean(axis=0)
-        guard = PushCusum(
-            drift=p.push_drift,
-            limit=max(p.force_threshold, p.push_sigmas * sigma),
-            spike=max(p.force_threshold, p.spike_sigmas * sigma),
-        )
+        guard = p.scan_guard(sigma)
         for fx, fy in rng.normal(0.0, sigma, (ticks, 2)) - tare:
             if guard.update(float(fy), math.hypot(fx, fy)):
                 alarms += 1
