@@ -12,12 +12,21 @@ and dates the contact back to where the push began.
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, field
 from typing import ClassVar
 
 import numpy as np
 
-__all__ = ["RestNoise", "RestForce", "PooledNoise", "PushCusum", "paced_speed", "rest_count"]
+__all__ = [
+    "RestNoise",
+    "RestForce",
+    "PooledNoise",
+    "ScanTare",
+    "PushCusum",
+    "paced_speed",
+    "rest_count",
+]
 
 
 @dataclass
@@ -108,6 +117,48 @@ class PooledNoise:
         pooled = PooledNoise(self.min_sigma, self.squares, self.dof)
         pooled.add(rest)
         return pooled.sigma()
+
+
+class ScanTare:
+    """The tare of a guarded scan: the rest readings' mean, joined by the scan's own
+    readings once they are ``lag`` readings old.
+
+    A tare from a few dozen rest readings is off by ``sigma / sqrt(n)`` (0.4 N at
+    3.6 N of noise), and that error adds to every reading of the push the CUSUM
+    sums against its fixed drift: on a long line at high noise it alone can
+    alarm. The scan's readings in free space measure the same offset, hundreds
+    of them per line. The newest ``lag`` readings stay out, so a push that has
+    begun does not tare itself away before the CUSUM has summed it (it alarms
+    within a few dozen readings for any push above the drift). ``lag`` 0: the
+    rest readings alone.
+    """
+
+    def __init__(self, rest: RestNoise, lag: int) -> None:
+        self.lag = int(lag)
+        self._n = max(len(rest.samples), 1)
+        self._sum = rest.mean() * self._n
+        self._pending: deque[np.ndarray] = deque()
+
+    @property
+    def count(self) -> int:
+        """How many readings the tare is the mean of (rest readings included)."""
+        return self._n
+
+    def tare(self) -> np.ndarray:
+        """The tare now (N, x and y)."""
+        return self._sum / self._n
+
+    def tared(self, fx: float, fy: float) -> np.ndarray:
+        """The reading less the tare (as it was before this reading); the reading then
+        waits ``lag`` readings to join the tare."""
+        f = np.array((float(fx), float(fy)))
+        out = f - self._sum / self._n
+        if self.lag > 0:
+            self._pending.append(f)
+            if len(self._pending) > self.lag:
+                self._sum += self._pending.popleft()
+                self._n += 1
+        return out
 
 
 @dataclass

@@ -27,7 +27,7 @@ import numpy as np
 from behaviours import geometry as geo
 from behaviours import probe_plan as pp
 from behaviours import shape_fit as sf
-from behaviours.force_watch import PushCusum, RestNoise, paced_speed, rest_count
+from behaviours.force_watch import PushCusum, RestNoise, ScanTare, paced_speed, rest_count
 from behaviours.motion import (
     TRANSIT_ACCEL,
     DrivesArm,
@@ -212,6 +212,11 @@ class ProbeLineParams(LeaveProbedObjectParams):
         120,
         "Above slow_noise, up to this many rest readings, so that the tare's error stays what "
         "it is at slow_noise (rest_samples * (noise / slow_noise)^2; rest_samples: never more).",
+    )
+    scan_tare_lag: int = _doc(
+        50,
+        "The scan's readings join the rest readings in its tare once they are this many "
+        "ticks old (force_watch.ScanTare; 0: the rest readings alone).",
     )
     landing_threshold: float = _doc(6.0, "Force (N) that aborts a descent to the probe height.")
     transit_guard: float = _doc(12.0, "Force (N) that stops a transit move (it met something).")
@@ -454,8 +459,9 @@ class ProbeLine(DrivesArm):
             return self._touched_fixed()
         if self.cusum is None:
             self.cusum = self.params.scan_guard(self._sigma())
-            self.tare = self.rest.mean()
-        f = np.asarray(self.rig.ft.wrench().force[:2], dtype=float) - self.tare
+            self.tare = ScanTare(self.rest, self.params.scan_tare_lag)
+        raw = self.rig.ft.wrench().force
+        f = self.tare.tared(raw[0], raw[1])
         self.poses.append(self.rig.arm.tcp_pose())
         hit = self.cusum.update(-float(f @ self.heading), float(np.hypot(f[0], f[1])))
         if hit:
@@ -506,6 +512,8 @@ class ProbeLine(DrivesArm):
             first = self.streak_pose or self.runner.guard_pose
             stop = first.xyz[:2].copy()
             f = np.asarray(self.rig.ft.wrench().force[:2], dtype=float)
+            if self.cusum is not None:
+                f = f - self.tare.tare()  # the zeroing's own reading error is off it
             # A force across the move: the probe's side grazed the object. The fit's
             # band model explains such contacts too (finger and body bands); the
             # flag only changes where the first estimate is put.

@@ -23,21 +23,26 @@ import math
 
 import numpy as np
 
-from behaviours.force_watch import paced_speed
+from behaviours.force_watch import RestNoise, ScanTare, paced_speed
 from behaviours.probe_shape import ProbeLineParams
 
 
 def false_alarm_rate(
-    sigma: float, rest: int, ticks: int, trials: int, rng: np.random.Generator
+    sigma: float, rest: int, lag: int, ticks: int, trials: int, rng: np.random.Generator
 ) -> float:
-    """The fraction of ``trials`` scans of ``ticks`` readings of noise ``sigma`` that alarm."""
+    """The fraction of ``trials`` scans of ``ticks`` readings of noise ``sigma`` that alarm,
+    with ``rest`` rest readings and the scan's readings joining the tare after ``lag``."""
     p = ProbeLineParams()
     alarms = 0
     for _ in range(trials):
-        tare = rng.normal(0.0, sigma, (rest, 2)).mean(axis=0)
+        at_rest = RestNoise()
+        for fx, fy in rng.normal(0.0, sigma, (rest, 2)):
+            at_rest.add(fx, fy)
+        tare = ScanTare(at_rest, lag)
         guard = p.scan_guard(sigma)
-        for fx, fy in rng.normal(0.0, sigma, (ticks, 2)) - tare:
-            if guard.update(float(fy), math.hypot(fx, fy)):
+        for fx, fy in rng.normal(0.0, sigma, (ticks, 2)):
+            f = tare.tared(fx, fy)
+            if guard.update(float(f[1]), math.hypot(f[0], f[1])):
                 alarms += 1
                 break
     return alarms / trials
@@ -48,6 +53,13 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sigma", type=float, nargs="+", default=[1.2, 3.6], help="noise (N)")
     ap.add_argument("--rest", type=int, nargs="+", default=[12], help="rest readings")
+    ap.add_argument(
+        "--lag",
+        type=int,
+        nargs="+",
+        default=[ProbeLineParams().scan_tare_lag],
+        help="ticks before a scan reading joins the tare (0: the rest readings alone)",
+    )
     ap.add_argument("--line", type=float, default=0.25, help="scan line length (m)")
     ap.add_argument("--rate", type=float, default=50.0, help="tick rate (Hz)")
     ap.add_argument("--speed", type=float, default=0.08, help="the tree's scan speed (m/s)")
@@ -57,15 +69,19 @@ def main(argv: list[str] | None = None) -> int:
     p = ProbeLineParams()
     rng = np.random.default_rng(args.seed)
     print(
-        "| noise (N) | rest readings | scan speed (m/s) | ticks per line | false alarms per line |"
+        "| noise (N) | rest readings | tare lag (ticks) | scan speed (m/s) | ticks per line "
+        "| false alarms per line |"
     )
-    print("|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|")
     for sigma in args.sigma:
         speed = paced_speed(args.speed, sigma, p.slow_noise, p.min_scan_speed)
         ticks = max(1, round(args.line / speed * args.rate))
         for rest in args.rest:
-            rate = false_alarm_rate(sigma, rest, ticks, args.trials, rng)
-            print(f"| {sigma:g} | {rest} | {speed:.3f} | {ticks} | {100 * rate:.1f} % |")
+            for lag in args.lag:
+                rate = false_alarm_rate(sigma, rest, lag, ticks, args.trials, rng)
+                print(
+                    f"| {sigma:g} | {rest} | {lag} | {speed:.3f} | {ticks} | {100 * rate:.1f} % |"
+                )
     return 0
 
 

@@ -10,6 +10,7 @@ from behaviours.force_watch import (
     PushCusum,
     RestForce,
     RestNoise,
+    ScanTare,
     paced_speed,
     rest_count,
 )
@@ -94,3 +95,38 @@ def test_pooled_noise_can_be_read_with_a_measurement_not_yet_added() -> None:
     assert (pooled.squares, pooled.dof) == before  # not added
     pooled.add(rest)
     assert s == pytest.approx(pooled.sigma())
+
+
+def test_the_scan_tare_learns_the_offset_from_the_scans_own_readings() -> None:
+    rng = np.random.default_rng(6)
+    offset = np.array([1.0, -0.8])
+    rest = RestNoise()
+    for fx, fy in rng.normal(offset, 3.6, size=(12, 2)):
+        rest.add(fx, fy)
+    rest_error = np.linalg.norm(rest.mean() - offset)
+    tare = ScanTare(rest, lag=50)
+    for fx, fy in rng.normal(offset, 3.6, size=(800, 2)):
+        tare.tared(fx, fy)
+    assert tare.count == 12 + 800 - 50  # the newest 50 readings wait
+    assert np.linalg.norm(tare.tare() - offset) < 0.5 < rest_error
+    still = ScanTare(rest, lag=0)
+    for fx, fy in rng.normal(offset, 3.6, size=(800, 2)):
+        still.tared(fx, fy)
+    assert still.count == 12 and np.allclose(still.tare(), rest.mean())
+
+
+def test_a_push_is_not_tared_away_before_the_cusum_has_summed_it() -> None:
+    rng = np.random.default_rng(7)
+    rest = RestNoise()
+    for fx, fy in rng.normal(0.0, 3.6, size=(70, 2)):
+        rest.add(fx, fy)
+    tare = ScanTare(rest, lag=50)
+    cusum = PushCusum(drift=2.0, limit=8 * 3.6, spike=5 * 3.6)
+    readings = np.vstack([rng.normal(0.0, 3.6, (300, 2)), rng.normal([0.0, 4.5], 3.6, (200, 2))])
+    alarm = None
+    for i, (fx, fy) in enumerate(readings):
+        f = tare.tared(fx, fy)
+        if cusum.update(float(f[1]), float(np.hypot(*f))):
+            alarm = i
+            break
+    assert alarm is not None and 300 <= alarm < 350  # the push, within a second of ticks

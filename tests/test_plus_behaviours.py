@@ -198,10 +198,11 @@ def test_tree_loads_and_registers_its_behaviours() -> None:
     probes = [n for n in tree.root.iterate() if type(n).__name__ == "ProbeLine"]
     assert len(probes) == 4 and {p.params.slow_noise for p in probes} == {1.5}
     assert {p.params.max_rest_samples for p in probes} == {120}
-    quiet = load_tree("clear_table_plus", {"slow_noise": 0})
-    assert {
-        n.params.slow_noise for n in quiet.root.iterate() if type(n).__name__ == "ProbeLine"
-    } == {0.0}
+    assert {p.params.scan_tare_lag for p in probes} == {50}
+    quiet = load_tree("clear_table_plus", {"slow_noise": 0, "scan_tare_lag": 0})
+    quiet_probes = [n for n in quiet.root.iterate() if type(n).__name__ == "ProbeLine"]
+    assert {n.params.slow_noise for n in quiet_probes} == {0.0}
+    assert {n.params.scan_tare_lag for n in quiet_probes} == {0}
 
 
 def test_a_bottle_knocked_over_is_grasped_from_above() -> None:

@@ -54,6 +54,10 @@ params:
     type: int
     default: 120
     doc: above slow_noise the probes read the F/T at rest longer, up to this many ticks, so the tare stays as good as at slow_noise (12 never)
+  scan_tare_lag:
+    type: int
+    default: 50
+    doc: the scans' readings join the rest readings in their tare once they are this many ticks old (0 the rest readings alone)
   probe_height:
     type: float
     default: 0.05
@@ -167,6 +171,7 @@ root:
                                                       scan_speed: "${scan_speed}"
                                                       slow_noise: "${slow_noise}"
                                                       max_rest_samples: "${max_rest_samples}"
+                                                      scan_tare_lag: "${scan_tare_lag}"
                                                       probe_height: "${probe_height}"
                                                       grasp_height: "${grasp_height}"
                                                     remap:

@@ -23,6 +23,10 @@ params:
     type: int
     default: 120
     doc: above slow_noise the probes read the F/T at rest longer, up to this many ticks, so the tare stays as good as at slow_noise (12 never)
+  scan_tare_lag:
+    type: int
+    default: 50
+    doc: the scans' readings join the rest readings in their tare once they are this many ticks old (0 the rest readings alone)
   probe_height:
     type: float
     default: 0.05
@@ -52,7 +56,7 @@ root:
               child:
                 behaviour: ProbeLine
                 name: SearchLine
-                params: {scan_speed: "${scan_speed}", slow_noise: "${slow_noise}", max_rest_samples: "${max_rest_samples}", stop_on_contact: true}
+                params: {scan_speed: "${scan_speed}", slow_noise: "${slow_noise}", max_rest_samples: "${max_rest_samples}", scan_tare_lag: "${scan_tare_lag}", stop_on_contact: true}
                 outputs: {probe: probe, plus_memory: /plus_memory}
       - behaviour: PlanProbeRound
         name: PlanRound1
@@ -67,7 +71,7 @@ root:
               child:
                 behaviour: ProbeLine
                 name: Round1Line
-                params: {scan_speed: "${scan_speed}", slow_noise: "${slow_noise}", max_rest_samples: "${max_rest_samples}"}
+                params: {scan_speed: "${scan_speed}", slow_noise: "${slow_noise}", max_rest_samples: "${max_rest_samples}", scan_tare_lag: "${scan_tare_lag}"}
                 outputs: {probe: probe, plus_memory: /plus_memory}
       - behaviour: PlanProbeRound
         name: PlanRound2
@@ -82,7 +86,7 @@ root:
               child:
                 behaviour: ProbeLine
                 name: Round2Line
-                params: {scan_speed: "${scan_speed}", slow_noise: "${slow_noise}", max_rest_samples: "${max_rest_samples}"}
+                params: {scan_speed: "${scan_speed}", slow_noise: "${slow_noise}", max_rest_samples: "${max_rest_samples}", scan_tare_lag: "${scan_tare_lag}"}
                 outputs: {probe: probe, plus_memory: /plus_memory}
       - behaviour: PlanProbeRound
         name: PlanRound3
@@ -97,7 +101,7 @@ root:
               child:
                 behaviour: ProbeLine
                 name: Round3Line
-                params: {scan_speed: "${scan_speed}", slow_noise: "${slow_noise}", max_rest_samples: "${max_rest_samples}"}
+                params: {scan_speed: "${scan_speed}", slow_noise: "${slow_noise}", max_rest_samples: "${max_rest_samples}", scan_tare_lag: "${scan_tare_lag}"}
                 outputs: {probe: probe, plus_memory: /plus_memory}
       - behaviour: LeaveProbedObject
         name: LeaveObject
