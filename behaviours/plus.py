@@ -17,6 +17,9 @@ own limits). The behaviours here, used by ``trees/clear_table_plus.yaml``
 * the grasp steps of :mod:`behaviours.ranked_grasp` and :mod:`behaviours.grasp_checks`
   (``grasp_plus.yaml``) -- candidates along the fitted shape's axes, best
   gripper fit first, each checked by the closed jaw width before lifting;
+* :class:`SetDownHeld` (:mod:`behaviours.recovery`) -- after a failed carry, what
+  the jaws still hold is set down on the table and let go (a sweep that went on
+  holding it would end there);
 * :class:`RecordOutcome` -- books the object as binned (its outline becomes
   free space) or as failed at its place (so the skin will not send the arm
   back there more than ``max_failures`` times).
@@ -34,6 +37,7 @@ from behaviours.grasp_plan import GraspSession
 from behaviours.probe_plan import ProbeKind, ProbeSession
 from behaviours.probe_shape import BEHAVIOURS as _PROBE_STEPS
 from behaviours.ranked_grasp import BEHAVIOURS as _GRASP_STEPS
+from behaviours.recovery import SetDownHeld
 from behaviours.run_memory import (
     MEMORY_PORT,
     DescendRecorded,
@@ -59,7 +63,15 @@ __all__ = [
     "GraspSession",
     "RecordOutcomeParams",
     "RecordOutcome",
+    "SetDownHeld",
     "BEHAVIOURS",
 ]
 
-BEHAVIOURS = [DescendRecorded, *_PROBE_STEPS, *_GRASP_STEPS, *_GRASP_CHECKS, RecordOutcome]
+BEHAVIOURS = [
+    DescendRecorded,
+    *_PROBE_STEPS,
+    *_GRASP_STEPS,
+    *_GRASP_CHECKS,
+    RecordOutcome,
+    SetDownHeld,
+]

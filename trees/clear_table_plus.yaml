@@ -205,10 +205,19 @@ root:
                                                   name: BookBinned
                                                   params: {outcome: binned}
                                                   outputs: {plus_memory: /plus_memory}
-                                          - behaviour: RecordOutcome
-                                            name: BookFailed
-                                            params: {outcome: failed}
-                                            outputs: {plus_memory: /plus_memory}
+                                          - sequence:
+                                              name: SetDownAndBook
+                                              memory: true
+                                              children:
+                                                - failure_is_success:
+                                                    name: SetDownIfHeld
+                                                    child:
+                                                      behaviour: SetDownHeld
+                                                      name: SetDownHeld
+                                                - behaviour: RecordOutcome
+                                                  name: BookFailed
+                                                  params: {outcome: failed}
+                                                  outputs: {plus_memory: /plus_memory}
                                     - behaviour: Retreat
                                       name: ReturnUp
                                       params: {lift: "${return_lift}"}
