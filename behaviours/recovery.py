@@ -9,7 +9,8 @@ forearm on the bottle again: the layer stops the rise, refuses the joint move
 while the force stays high, and the sweep ends holding the object.
 :class:`SetDownHeld` does what an operator would do by hand, with what the
 robot senses: it lowers the object straight down onto the table (which takes
-the forearm off it), guarded by the wrist force, opens the jaws and pulls the
+the forearm off it), guarded by the change of the wrist force from its reading
+at rest, opens the jaws and pulls the
 tool back along its own axis, out from around the object. The object stays on
 the table for a later attempt instead of being carried off or dropped from a
 height.
@@ -20,7 +21,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from behaviours.drop_in_bin import release_leg
-from behaviours.legs import zeroed_at_rest
+from behaviours.force_watch import RestForce
+from behaviours.legs import action_leg
 from behaviours.motion import Leg, MovingBehaviour, _doc
 from bt_blind.behaviour import Port, Status
 from hardware.interfaces import rotation_matrix
@@ -43,8 +45,11 @@ class SetDownHeldParams:
     open_margin: float = _doc(0.01, "Jaws within this (m) of fully open hold nothing.")
     speed: float = _doc(0.05, "Speed of the lowering (m/s).")
     accel: float = _doc(0.5, "Its acceleration (m/s^2).")
+    settle_before: float = _doc(0.1, "Rig seconds at rest before the F/T readings.")
     rest_samples: int = _doc(
-        12, "F/T readings at rest before the lowering: its guard's tare and noise."
+        12,
+        "F/T readings at rest before the lowering (the sensor is not zeroed): its guard's "
+        "tare and noise.",
     )
     touch_force: float = _doc(
         8.0, "The table pushing back on the held object (N): the lowering stops there."
@@ -61,7 +66,8 @@ class SetDownHeld(MovingBehaviour):
     """Lower what the jaws hold back onto the table, open them and pull the tool back.
 
     With nothing between the jaws (no grasp detected, by the gripper's own
-    report, and the jaws closed or open fully) it does nothing. The
+    report, and the jaws closed or open fully) it does nothing. The F/T is read
+    at rest but not zeroed: the object may still press on something. The
     lowering goes straight down to the grasp's height (``grasp_pose``; without
     it, 2 cm above the table) and stops early when the wrist force says the
     object met the table; where the envelope refuses it, the jaws open where
@@ -92,8 +98,19 @@ class SetDownHeld(MovingBehaviour):
         z = max(float(grasp.xyz[2]) + p.above if grasp is not None else floor, floor)
         if z >= float(here.xyz[2]) - 1e-3:
             return []
-        at_rest, zero = zeroed_at_rest(self.rig.ft, p.rest_samples)
         ft = self.rig.ft
+        # Read at rest without zeroing: a zero under load would hide that load from the
+        # safety layer's force guard, which reads the same sensor.
+        at_rest = RestForce()
+
+        def sampled() -> bool:
+            at_rest.add(ft.wrench().force)
+            return len(at_rest.samples) >= p.rest_samples
+
+        rest = [
+            action_leg(None, "settle", dwell=p.settle_before),
+            action_leg(None, "measure F/T at rest", until=sampled),
+        ]
         lower = Leg(
             here.with_position((here.xyz[0], here.xyz[1], z)),
             p.speed,
@@ -102,7 +119,7 @@ class SetDownHeld(MovingBehaviour):
             label="set down",
             optional=True,
         )
-        return [*zero, lower]
+        return [*rest, lower]
 
     def _let_go(self) -> Status:
         """Open the jaws, then pull the tool back along its axis (where the envelope allows)."""

@@ -1,16 +1,17 @@
 """False alarms of the plus tree's F/T scan guard on noise alone, per scan line.
 
 The plus tree's probes (``ProbeLine``) tare the lateral force with the mean of
-``rest_samples`` readings at rest and watch the push against the move with a
-one-sided CUSUM (``force_watch.PushCusum``: fixed ``push_drift``, alarm at
+``rest_samples`` readings at rest, joined by the scan's own readings once they are
+``scan_tare_lag`` ticks old (``force_watch.ScanTare``), and watch the push against
+the move with a one-sided CUSUM (``force_watch.PushCusum``: fixed ``push_drift``, alarm at
 ``push_sigmas`` rest spreads, spike at ``spike_sigmas``). This script feeds that
 guard, with ``ProbeLineParams``' defaults, white noise of each standard deviation
 for as many ticks as one scan line takes at the speed ``force_watch.paced_speed``
 gives for that noise, and counts the lines that alarm with nothing there. The tare
-is the mean of its own noisy rest readings, so its error is part of the result.
+is the mean of its own noisy readings, so its error is part of the result.
 
     python benchmarks/cusum_false_alarms.py                      # 1.2 and 3.6 N
-    python benchmarks/cusum_false_alarms.py --sigma 1.2 2.4 3.6 5 --rest 12 48 --trials 4000
+    python benchmarks/cusum_false_alarms.py --sigma 1.2 2.4 3.6 5 --rest 12 48 --lag 0 50
 
 It measures the guard alone: no drift, filter, inertia or contact, so it is a lower
 bound on the false contacts of the simulated rig at the same noise.
