@@ -403,12 +403,23 @@ class LegRunner:
         return LegOutcome.RUNNING
 
     def cancel(self) -> None:
-        """Stop the arm if a leg is in progress (a behaviour's terminate on preemption)."""
+        """Stop the arm if a leg of this plan is in progress (a behaviour's terminate on
+        preemption).
+
+        Only this plan's own command, while it still runs: py_trees also terminates
+        a behaviour that already ended (a memory composite invalidates the children
+        before the one it resumes), and by then the arm may be running a later
+        behaviour's command, which a stop here would cut short.
+        """
         leg = self.current
         if (
             self.cmd is not None
+            and self.cmd >= 0
+            and self.error is None
             and leg is not None
             and (leg.pose is not None or leg.joints is not None)
         ):
-            self.arm.stop()
+            m = self.arm.motion()
+            if m.command_id == self.cmd and m.moving:
+                self.arm.stop()
         self.cmd = None

@@ -366,6 +366,7 @@ class ProbeLine(DrivesArm):
         self.streak_pose: Pose | None = None
         self.rest = RestNoise()
         self.cusum: PushCusum | None = None
+        self.tare: ScanTare | None = None
         self.poses: deque[Pose] = deque(maxlen=128)
         self.heading = geo.unit(end - start)
         self.scan_end: np.ndarray | None = None
@@ -421,6 +422,7 @@ class ProbeLine(DrivesArm):
         """Begin the rest measurement (after zeroing, before the descent)."""
         self.rest = RestNoise()
         self.cusum = None
+        self.tare = None
 
     def _rest_sampled(self) -> bool:
         """Take one rest reading; True once ``rest_samples`` are in, or above ``slow_noise``
@@ -457,7 +459,7 @@ class ProbeLine(DrivesArm):
         """The scan guard (the fixed threshold, or the rest-calibrated CUSUM)."""
         if self.params.rest_samples <= 0:
             return self._touched_fixed()
-        if self.cusum is None:
+        if self.cusum is None or self.tare is None:
             self.cusum = self.params.scan_guard(self._sigma())
             self.tare = ScanTare(self.rest, self.params.scan_tare_lag)
         raw = self.rig.ft.wrench().force
@@ -512,7 +514,7 @@ class ProbeLine(DrivesArm):
             first = self.streak_pose or self.runner.guard_pose
             stop = first.xyz[:2].copy()
             f = np.asarray(self.rig.ft.wrench().force[:2], dtype=float)
-            if self.cusum is not None:
+            if self.tare is not None:
                 f = f - self.tare.tare()  # the zeroing's own reading error is off it
             # A force across the move: the probe's side grazed the object. The fit's
             # band model explains such contacts too (finger and body bands); the

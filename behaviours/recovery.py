@@ -1,33 +1,41 @@
 """Recovery from a failed carry: what the jaws still hold is set down on the table.
 
-A carry can fail with the object still in the jaws. The commonest case: a
-lateral grasp of a tall bottle rises, and as the elbow turns, the forearm comes
-down on the bottle's top while the fingers hold it lower. The wrist force
-climbs past the limit and the safety layer stops the arm. The tree's usual
-way back, a rise and then a joint move to the sweep posture, would press the
-forearm on the bottle again: the layer stops the rise, refuses the joint move
-while the force stays high, and the sweep ends holding the object.
-:class:`SetDownHeld` does what an operator would do by hand, with what the
-robot senses: it lowers the object straight down onto the table (which takes
-the forearm off it), guarded by the change of the wrist force from its reading
-at rest, opens the jaws and pulls the
-tool back along its own axis, out from around the object. The object stays on
-the table for a later attempt instead of being carried off or dropped from a
-height.
+A carry can fail with the object still in the jaws. One case, traced on the
+stressed tuning scenes: a lateral grasp of a tall bottle rises, and as the elbow
+turns, the forearm comes down on the bottle's top while the fingers hold it
+lower. The wrist force climbs past the limit and the safety layer stops the arm.
+The tree's usual way back, a rise and then a joint move to the sweep posture,
+presses the forearm on the bottle again: the layer stops the rise, refuses the
+joint move while the force stays high, and the sweep ends holding the object.
+:class:`SetDownHeld` does what an operator would do by hand, with what the robot
+senses: it lowers the object straight down onto the table (which takes the
+forearm off it), guarded by the change of the wrist force from its reading at
+rest, opens the jaws and pulls the tool back along its own axis, out from around
+the object. The object stays on the table for a later attempt instead of being
+carried off or dropped from a height.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from enum import Enum
 
 from behaviours.drop_in_bin import release_leg
 from behaviours.force_watch import RestForce
 from behaviours.legs import action_leg
-from behaviours.motion import Leg, MovingBehaviour, _doc
+from behaviours.motion import Leg, LegOutcome, MovingBehaviour, _doc
 from bt_blind.behaviour import Port, Status
 from hardware.interfaces import rotation_matrix
 
 __all__ = ["SetDownHeldParams", "SetDownHeld", "BEHAVIOURS"]
+
+
+class _Stage(Enum):
+    """Where a set down is."""
+
+    NOTHING = "nothing held"
+    LOWER = "lower"
+    LET_GO = "let go"
 
 
 @dataclass(frozen=True)
@@ -42,9 +50,25 @@ class SetDownHeldParams:
     min_width: float = _doc(
         0.01, "Jaws closed to less than this (m) hold nothing (the object slipped out)."
     )
-    open_margin: float = _doc(0.01, "Jaws within this (m) of fully open hold nothing.")
-    speed: float = _doc(0.05, "Speed of the lowering (m/s).")
-    accel: float = _doc(0.5, "Its acceleration (m/s^2).")
+    width_margin: float = _doc(
+        0.005,
+        "Jaws open wider than the grasp's closed width (``grasp_width``) by more than this "
+        "(m) no longer hold what that grasp took.",
+    )
+    contact_band: float = _doc(
+        0.06,
+        "The table can meet the held object only this far (m) above the grasp's height (it "
+        "slips down in the jaws, not up). Down to there the lowering stops only on a hard "
+        "push up (``high_push``): a change of force up there is a load coming off the object. "
+        "There the F/T is read at rest again, and the last part is guarded finely.",
+    )
+    high_push: float = _doc(
+        40.0,
+        "Above the contact band, an upward wrist force this large (N, as read) stops the "
+        "lowering: a load coming off (the forearm's push down) only brings it up to zero.",
+    )
+    speed: float = _doc(0.05, "Speed of the lowering and the withdrawal (m/s).")
+    accel: float = _doc(0.5, "Their acceleration (m/s^2).")
     settle_before: float = _doc(0.1, "Rig seconds at rest before the F/T readings.")
     rest_samples: int = _doc(
         12,
@@ -58,94 +82,151 @@ class SetDownHeldParams:
     open_force: float = _doc(40.0, "Force of the jaws' opening (N).")
     settle: float = _doc(0.3, "Rig seconds to wait once the jaws stop.")
     withdraw: float = _doc(
-        0.08, "Then pull the tool back along its own axis by this much (m), out from around it."
+        0.12,
+        "Then pull the tool back along its own axis by this much (m), out from around the "
+        "object (as DropInBin's back off: the object's centre sits 4 cm inside the jaws).",
     )
 
 
 class SetDownHeld(MovingBehaviour):
     """Lower what the jaws hold back onto the table, open them and pull the tool back.
 
-    With nothing between the jaws (no grasp detected, by the gripper's own
-    report, and the jaws closed or open fully) it does nothing. The F/T is read
-    at rest but not zeroed: the object may still press on something. The
-    lowering goes straight down to the grasp's height (``grasp_pose``; without
-    it, 2 cm above the table) and stops early when the wrist force says the
-    object met the table; where the envelope refuses it, the jaws open where
-    they are. The withdrawal runs where the envelope allows it. SUCCESS with
-    the jaws open; FAILURE when the jaws cannot open.
+    Something is held when the gripper reports a grip, or when its jaws stand
+    between closed and the grasp's closed width (``grasp_width``); otherwise it
+    does nothing. Held away from the table (outside the workspace's x and y
+    ranges) it is not set down: FAILURE. The F/T is read but never zeroed (the
+    object may still press on something). The lowering goes straight down to
+    the grasp's height (``grasp_pose``; without it, 2 cm above the table). Down
+    to ``contact_band`` above that height it stops only on a hard push up; in
+    the band, on any change of the wrist force from its reading at rest there.
+    Where the envelope refuses or ends the lowering, the jaws open where they
+    are, and the ``info`` event says so. The
+    withdrawal runs where the envelope allows it. SUCCESS with the jaws open.
     """
 
     NAME = "SetDownHeld"
     Params = SetDownHeldParams
     NEEDS = ("arm", "ft", "gripper")
-    INPUTS = {"grasp_pose": Port("Pose", "Optional: the TCP pose where the jaws closed.")}
+    INPUTS = {
+        "grasp_pose": Port("Pose", "Optional: the TCP pose where the jaws closed."),
+        "grasp_width": Port("float", "Optional: the jaws' closed width of that grasp (m)."),
+    }
 
-    def plan(self) -> list[Leg] | str:
-        """Zero at rest and lower (guarded); nothing when nothing is held."""
+    def _holds(self) -> bool:
+        """Whether something the last grasp took is between the jaws."""
         p = self.params
         st = self.rig.gripper.state()
-        # The RG6 drops its grip bit while the jaws creep on a slipping object; jaws
-        # stopped short of both ends still have something between them.
-        self.held = st.grasp_detected or (
-            p.min_width < st.width < float(self.rig.gripper.max_width) - p.open_margin
-        )
-        self.letting_go = False
-        if not self.held:
+        if st.grasp_detected:
+            return True
+        # The RG6 drops its grip bit while the jaws creep on a slipping object.
+        closed = self.read("grasp_width", None)
+        return closed is not None and p.min_width < st.width <= float(closed) + p.width_margin
+
+    def plan(self) -> list[Leg] | str:
+        """The first readings at rest and the lowering; nothing when nothing is held."""
+        self.stage = _Stage.NOTHING
+        self.note: str | None = None
+        if not self._holds():
             return []
         here = self.tcp()
+        ws = self.rig.workspace
+        x, y = float(here.xyz[0]), float(here.xyz[1])
+        if not (ws.x_range[0] <= x <= ws.x_range[1] and ws.y_range[0] <= y <= ws.y_range[1]):
+            return f"the jaws hold an object at ({x:.2f}, {y:.2f}), away from the table"
         grasp = self.read("grasp_pose", None)
-        floor = self.rig.workspace.table_z + 0.02
-        z = max(float(grasp.xyz[2]) + p.above if grasp is not None else floor, floor)
-        if z >= float(here.xyz[2]) - 1e-3:
+        floor = ws.table_z + 0.02
+        self.target_z = max(
+            float(grasp.xyz[2]) + self.params.above if grasp is not None else floor, floor
+        )
+        self.stage = _Stage.LOWER
+        if self.target_z >= float(here.xyz[2]) - 1e-3:
             return []
+        return self._lower_legs()
+
+    def _rest_legs(self, at_rest: RestForce) -> list[Leg]:
+        """Settle, then fill ``at_rest`` with ``rest_samples`` readings (no zero)."""
+        p = self.params
         ft = self.rig.ft
-        # Read at rest without zeroing: a zero under load would hide that load from the
-        # safety layer's force guard, which reads the same sensor.
-        at_rest = RestForce()
 
         def sampled() -> bool:
             at_rest.add(ft.wrench().force)
             return len(at_rest.samples) >= p.rest_samples
 
-        rest = [
+        return [
             action_leg(None, "settle", dwell=p.settle_before),
             action_leg(None, "measure F/T at rest", until=sampled),
         ]
-        lower = Leg(
-            here.with_position((here.xyz[0], here.xyz[1], z)),
-            p.speed,
-            p.accel,
-            guard=lambda: at_rest.exceeded(ft.wrench().force, p.touch_force, p.touch_sigmas),
-            label="set down",
-            optional=True,
+
+    def _lower_legs(self) -> list[Leg]:
+        """Down to the contact band, stopped only by a hard push up; read at rest; down to
+        the target, stopped by any change of the force from that reading."""
+        p = self.params
+        ft = self.rig.ft
+        here = self.tcp()
+        legs: list[Leg] = []
+        band_z = self.target_z + p.contact_band
+        if float(here.xyz[2]) > band_z + 1e-3:
+            legs.append(
+                Leg(
+                    here.with_position((here.xyz[0], here.xyz[1], band_z)),
+                    p.speed,
+                    p.accel,
+                    guard=lambda: float(ft.wrench().force[2]) > p.high_push,
+                    label="set down",
+                )
+            )
+        low = RestForce()
+        legs += self._rest_legs(low)
+        legs.append(
+            Leg(
+                here.with_position((here.xyz[0], here.xyz[1], self.target_z)),
+                p.speed,
+                p.accel,
+                guard=lambda: low.exceeded(ft.wrench().force, p.touch_force, p.touch_sigmas),
+                label="set down",
+            )
         )
-        return [*rest, lower]
+        return legs
 
     def _let_go(self) -> Status:
         """Open the jaws, then pull the tool back along its axis (where the envelope allows)."""
         p = self.params
         g = self.rig.gripper
+        self.released_dz = float(self.tcp().xyz[2]) - self.target_z
         legs = [release_leg(g, float(g.max_width), p.open_force, p.settle)]
         if p.withdraw > 0:
             here = self.tcp()
             axis = rotation_matrix(here.q)[:, 2]
             back = here.with_position(tuple(float(v) for v in here.xyz - axis * p.withdraw))
             legs.append(Leg(back, p.speed, p.accel, label="withdraw", optional=True))
-        self.letting_go = True
+        self.stage = _Stage.LET_GO
         self.runner = self.run_legs(legs)
         return Status.RUNNING
 
-    def on_guarded(self) -> Status:
-        """The object met the table: let go there."""
-        return self._let_go()
-
-    def on_done(self) -> Status:
-        """Down (or as far as the envelope allowed): let go; let go: SUCCESS."""
-        if not self.held:
+    def update(self) -> Status:
+        """Lower until the table (or the target), let go; SUCCESS once the jaws are open."""
+        if self.plan_error is not None:
+            return self.fail(self.plan_error)
+        assert self.runner is not None
+        r = self.runner.poll()
+        if r is LegOutcome.RUNNING:
+            return Status.RUNNING
+        if self.stage is _Stage.NOTHING:
             return Status.SUCCESS
-        if not self.letting_go:
+        if self.stage is _Stage.LOWER:
+            if r is LegOutcome.ERROR:
+                self.note = self.runner.error or "the lowering failed"
             return self._let_go()
-        self.emit("info", "held object set down on the table and released")
+        if r is LegOutcome.ERROR:
+            return self.fail(f"could not let go: {self.runner.error}")
+        if self.note is None and self.released_dz <= self.params.contact_band:
+            self.emit("info", "held object set down on the table and released")
+        else:
+            self.emit(
+                "info",
+                f"held object released {self.released_dz * 100:.0f} cm above its grasp height"
+                + (f": {self.note}" if self.note else ""),
+            )
         return Status.SUCCESS
 
 

@@ -17,6 +17,7 @@ from behaviours.motion import (
     ZeroForceTorque,
     orientation_quat,
 )
+from bt_blind.events import EventLog
 from hardware.interfaces import Pose, rotation_matrix
 
 
@@ -83,3 +84,31 @@ def test_named_orientations() -> None:
     assert R[:, 2] == pytest.approx([0, 1, 0], abs=1e-9) and abs(R[2, 1]) < 1e-9
     with pytest.raises(ValueError):
         orientation_quat("sideways")
+
+
+def test_a_preempted_move_stops_the_arm_but_an_ended_one_leaves_the_next_move_alone() -> None:
+    rig = FakeRig()
+    move = MoveTo(params=MoveToParams(x=0.2, y=0.6, z=0.3, speed=0.1))
+    tree = py_trees.trees.BehaviourTree(root=move)
+    tree.setup(rig=rig, events=EventLog())
+    for _ in range(5):
+        rig.advance(0.02)
+        tree.tick()
+    assert move.status == Status.RUNNING and rig.arm.motion().moving
+    move.stop(Status.INVALID)  # preempted while its leg runs: the arm stops
+    assert not rig.arm.motion().moving
+    # A move that ended in an error, terminated after a later behaviour commanded the arm
+    # (a memory composite invalidates the children before the one it resumes).
+    failed = MoveTo(params=MoveToParams(x=0.2, y=0.6, z=0.3, speed=0.1))
+    tree = py_trees.trees.BehaviourTree(root=failed)
+    tree.setup(rig=rig, events=EventLog())
+    rig.advance(0.02)
+    tree.tick()
+    rig.arm.error = "stopped by the safety layer"
+    rig.arm.target = None
+    rig.advance(0.02)
+    tree.tick()
+    assert failed.status == Status.FAILURE
+    rig.arm.move_linear(Pose((0.0, 0.6, 0.4), (0.0, 0.0, 0.0, 1.0)), 0.1, 0.5)
+    failed.stop(Status.INVALID)
+    assert rig.arm.motion().moving  # the later move goes on

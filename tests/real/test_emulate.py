@@ -50,16 +50,18 @@ class _RigEmulator:
 
     def __init__(self, tmp_path: Path, *args: str) -> None:
         self.config, self.host = _config(tmp_path)
-        self.proc = subprocess.Popen(
-            [sys.executable, "-m", "bt_blind", "emulate", "--config", str(self.config), *args],
-            stdin=subprocess.PIPE,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.DEVNULL,
-            text=True,
-            cwd=ROOT,
-        )
+        err = tmp_path / "emulate.stderr"
+        with err.open("w") as stderr:
+            self.proc = subprocess.Popen(
+                [sys.executable, "-m", "bt_blind", "emulate", "--config", str(self.config), *args],
+                stdin=subprocess.PIPE,
+                stdout=subprocess.PIPE,
+                stderr=stderr,
+                text=True,
+                cwd=ROOT,
+            )
         self.ready = self.proc.stdout.readline()
-        assert self.ready.startswith("ready:"), self.ready
+        assert self.ready.startswith("ready:"), (self.ready, err.read_text()[-2000:])
 
     def say(self, command: str) -> str:
         self.proc.stdin.write(command + "\n")
