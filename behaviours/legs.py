@@ -120,15 +120,21 @@ def action_leg(
     return Leg(None, label=label, action=action, until=until, dwell=dwell, timeout=timeout)
 
 
-def zeroed_at_rest(ft: Any, samples: int, settle: float = 0.1) -> tuple[RestForce, list[Leg]]:
-    """Legs that settle, zero the wrist F/T and read it at rest ``samples`` ticks.
+def zeroed_at_rest(
+    ft: Any, samples: int, settle: float = 0.1, *, zero: bool = True
+) -> tuple[RestForce, list[Leg]]:
+    """Legs that settle, zero the wrist F/T (unless ``zero`` is False) and read it at rest
+    ``samples`` ticks.
 
     The :class:`~behaviours.force_watch.RestForce` they fill is returned with them:
     a later leg's guard tares its mean off and sets its threshold from its spread
     (with ``samples`` 0 it stays empty, and the guard falls back on its floor).
+    Without the zero the mean keeps whatever load the sensor bears.
     """
     at_rest = RestForce()
-    legs = [action_leg(None, "settle", dwell=settle), action_leg(ft.zero, "zero F/T")]
+    legs = [action_leg(None, "settle", dwell=settle)]
+    if zero:
+        legs.append(action_leg(ft.zero, "zero F/T"))
     if samples > 0:
 
         def sampled() -> bool:

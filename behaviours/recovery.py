@@ -21,8 +21,7 @@ from dataclasses import dataclass
 from enum import Enum
 
 from behaviours.drop_in_bin import release_leg
-from behaviours.force_watch import RestForce
-from behaviours.legs import action_leg
+from behaviours.legs import zeroed_at_rest
 from behaviours.motion import Leg, LegOutcome, MovingBehaviour, _doc
 from bt_blind.behaviour import Port, Status
 from hardware.interfaces import rotation_matrix
@@ -143,20 +142,6 @@ class SetDownHeld(MovingBehaviour):
             return []
         return self._lower_legs()
 
-    def _rest_legs(self, at_rest: RestForce) -> list[Leg]:
-        """Settle, then fill ``at_rest`` with ``rest_samples`` readings (no zero)."""
-        p = self.params
-        ft = self.rig.ft
-
-        def sampled() -> bool:
-            at_rest.add(ft.wrench().force)
-            return len(at_rest.samples) >= p.rest_samples
-
-        return [
-            action_leg(None, "settle", dwell=p.settle_before),
-            action_leg(None, "measure F/T at rest", until=sampled),
-        ]
-
     def _lower_legs(self) -> list[Leg]:
         """Down to the contact band, stopped only by a hard push up; read at rest; down to
         the target, stopped by any change of the force from that reading."""
@@ -175,8 +160,8 @@ class SetDownHeld(MovingBehaviour):
                     label="set down",
                 )
             )
-        low = RestForce()
-        legs += self._rest_legs(low)
+        low, rest = zeroed_at_rest(ft, p.rest_samples, p.settle_before, zero=False)
+        legs += rest
         legs.append(
             Leg(
                 here.with_position((here.xyz[0], here.xyz[1], self.target_z)),
