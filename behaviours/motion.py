@@ -142,7 +142,8 @@ class MovingBehaviour(DrivesArm):
     """Base of the behaviours that drive the arm through a :class:`LegRunner`.
 
     Subclasses implement :meth:`plan` (the legs, or a failure reason as a
-    string) and may override :meth:`on_done` / :meth:`on_guarded`.
+    string) and may override :meth:`on_done` / :meth:`on_guarded` / :meth:`on_error`
+    (each may start new legs on ``self.runner`` and return RUNNING).
     """
 
     NEEDS: tuple[str, ...] = ("arm",)
@@ -176,7 +177,7 @@ class MovingBehaviour(DrivesArm):
             return self.on_done()
         if r is LegOutcome.GUARDED:
             return self.on_guarded()
-        return self.fail(self.runner.error or "motion failed")
+        return self.on_error()
 
     def on_done(self) -> Status:
         """All legs finished: SUCCESS by default."""
@@ -185,6 +186,11 @@ class MovingBehaviour(DrivesArm):
     def on_guarded(self) -> Status:
         """A guard fired: FAILURE by default."""
         return self.fail("motion stopped by a guard")
+
+    def on_error(self) -> Status:
+        """A leg could not run or was aborted: FAILURE with the runner's reason by default."""
+        assert self.runner is not None
+        return self.fail(self.runner.error or "motion failed")
 
     def tcp(self) -> Pose:
         """The current TCP pose."""

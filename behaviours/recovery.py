@@ -22,7 +22,7 @@ from enum import Enum
 
 from behaviours.drop_in_bin import release_leg
 from behaviours.legs import zeroed_at_rest
-from behaviours.motion import Leg, LegOutcome, MovingBehaviour, _doc
+from behaviours.motion import Leg, MovingBehaviour, _doc
 from bt_blind.behaviour import Port, Status
 from hardware.interfaces import rotation_matrix
 
@@ -188,22 +188,12 @@ class SetDownHeld(MovingBehaviour):
         self.runner = self.run_legs(legs)
         return Status.RUNNING
 
-    def update(self) -> Status:
-        """Lower until the table (or the target), let go; SUCCESS once the jaws are open."""
-        if self.plan_error is not None:
-            return self.fail(self.plan_error)
-        assert self.runner is not None
-        r = self.runner.poll()
-        if r is LegOutcome.RUNNING:
-            return Status.RUNNING
+    def on_done(self) -> Status:
+        """Down (or as far as the plan went): let go; let go: SUCCESS."""
         if self.stage is _Stage.NOTHING:
             return Status.SUCCESS
         if self.stage is _Stage.LOWER:
-            if r is LegOutcome.ERROR:
-                self.note = self.runner.error or "the lowering failed"
             return self._let_go()
-        if r is LegOutcome.ERROR:
-            return self.fail(f"could not let go: {self.runner.error}")
         if self.note is None and self.released_dz <= self.params.contact_band:
             self.emit("info", "held object set down on the table and released")
         else:
@@ -213,6 +203,19 @@ class SetDownHeld(MovingBehaviour):
                 + (f": {self.note}" if self.note else ""),
             )
         return Status.SUCCESS
+
+    def on_guarded(self) -> Status:
+        """The object met the table (only the lowering is guarded): let go there."""
+        return self._let_go()
+
+    def on_error(self) -> Status:
+        """The envelope refused or ended the lowering: let go where the jaws are; the
+        jaws could not open: FAILURE."""
+        assert self.runner is not None
+        if self.stage is _Stage.LOWER:
+            self.note = self.runner.error or "the lowering failed"
+            return self._let_go()
+        return self.fail(f"could not let go: {self.runner.error}")
 
 
 BEHAVIOURS = [SetDownHeld]

@@ -111,3 +111,13 @@ def test_a_hard_push_up_high_above_the_grasp_height_stops_the_lowering_there() -
     assert st == Status.SUCCESS and not can.held
     assert rig.arm.pose.xyz[2] == pytest.approx(0.20 + 0.12, abs=0.01)  # let go there
     assert re.search(r"released 1[12] cm above its grasp height", events.of_kind("info")[0].message)
+
+
+def test_a_refused_lowering_lets_go_where_the_jaws_are_and_says_so() -> None:
+    rig, can = _holding()
+    rig.arm.refuse_all = True  # every pose unreachable: the lowering cannot run
+    st, events = run_behaviour(SetDownHeld(), rig)
+    assert st == Status.SUCCESS and not can.held
+    assert rig.arm.pose.xyz[2] == pytest.approx(0.30)
+    message = events.of_kind("info")[0].message
+    assert re.match(r"held object released 2[12] cm above its grasp height: set down: ", message)
