@@ -177,10 +177,10 @@ class SetDownHeld(MovingBehaviour):
         """Open the jaws, then pull the tool back along its axis (where the envelope allows)."""
         p = self.params
         g = self.rig.gripper
-        self.released_dz = float(self.tcp().xyz[2]) - self.target_z
+        here = self.tcp()
+        self.released_dz = float(here.xyz[2]) - self.target_z
         legs = [release_leg(g, float(g.max_width), p.open_force, p.settle)]
         if p.withdraw > 0:
-            here = self.tcp()
             axis = rotation_matrix(here.q)[:, 2]
             back = here.with_position(tuple(float(v) for v in here.xyz - axis * p.withdraw))
             legs.append(Leg(back, p.speed, p.accel, label="withdraw", optional=True))
