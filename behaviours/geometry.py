@@ -156,7 +156,10 @@ class Rect:
 
     def contains(self, p: Sequence[float] | np.ndarray, tol: float = 1e-9) -> bool:
         """Whether the point lies inside (borders included, up to ``tol``)."""
-        x, y = as_xy(p)
+        if type(p) is tuple and len(p) >= 2:  # a footprint corner: no array needed
+            x, y = float(p[0]), float(p[1])
+        else:
+            x, y = as_xy(p)
         return self.xmin - tol <= x <= self.xmax + tol and self.ymin - tol <= y <= self.ymax + tol
 
 

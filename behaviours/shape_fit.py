@@ -27,6 +27,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import numpy as np
 
@@ -87,12 +88,12 @@ class ProbeRecord:
     hit: bool
     normal: tuple[float, float] | None = None
 
-    @property
+    @cached_property
     def d(self) -> np.ndarray:
-        """Unit direction."""
+        """Unit direction (computed once: a fit asks for it thousands of times)."""
         return _u(self.direction)
 
-    @property
+    @cached_property
     def travel(self) -> float:
         """Distance moved along the direction before stopping (m)."""
         return float((np.asarray(self.stop, float) - np.asarray(self.origin, float)) @ self.d)
@@ -216,26 +217,62 @@ def predict_stop(
     return s
 
 
+def _clip_floats(
+    poly: list[tuple[float, float]], nx: float, ny: float, k: float
+) -> list[tuple[float, float]]:
+    """:func:`_clip_halfplane` on a polygon of float pairs (the fits' inner loop)."""
+    out: list[tuple[float, float]] = []
+    m = len(poly)
+    vals = [x * nx + y * ny - k for x, y in poly]
+    for i in range(m):
+        j = (i + 1) % m
+        (ax, ay), (bx, by), va, vb = poly[i], poly[j], vals[i], vals[j]
+        if va <= 0:
+            out.append((ax, ay))
+        if (va < 0 < vb) or (vb < 0 < va):
+            t = va / (va - vb)
+            out.append((ax + t * (bx - ax), ay + t * (by - ay)))
+    return out
+
+
 def _predict_one(
     shape: Shape, origin: Sequence[float], direction: Sequence[float], half_w: float, half_d: float
 ) -> float:
-    o = np.asarray(origin, dtype=float)[:2]
-    d = _u(direction)
+    # Plain floats: a fit evaluates this tens of thousands of times on 4-corner polygons,
+    # where numpy's per-call cost was most of the plus tree's planning time.
+    ox, oy = float(origin[0]), float(origin[1])
+    dx, dy = float(direction[0]), float(direction[1])
+    norm = math.hypot(dx, dy)
+    if norm < 1e-12:
+        raise ValueError("a probe direction must not be zero")
+    dx, dy = dx / norm, dy / norm
+    nx, ny = -dy, dx  # perp(d)
+    cx, cy = shape.center
     if shape.kind == "circle":
         r = shape.length / 2.0
-        rel = shape.c - o
-        along = float(rel @ d)
-        off = abs(float(rel @ _perp(d)))
+        rx, ry = cx - ox, cy - oy
+        along = rx * dx + ry * dy
+        off = abs(rx * nx + ry * ny)
         if off <= half_w:
             return along - r - half_d
         gap = off - half_w
         if gap >= r:
             return _MISS
         return along - math.sqrt(r * r - gap * gap) - half_d
-    clipped = clip_band(shape.polygon(), o, d, half_w)
-    if len(clipped) == 0:
+    ex, ey = math.cos(shape.yaw), math.sin(shape.yaw)
+    hl, hw = shape.length / 2.0, shape.width / 2.0
+    lx, ly, wx, wy = hl * ex, hl * ey, -hw * ey, hw * ex
+    poly = [
+        (cx - lx - wx, cy - ly - wy),
+        (cx + lx - wx, cy + ly - wy),
+        (cx + lx + wx, cy + ly + wy),
+        (cx - lx + wx, cy - ly + wy),
+    ]
+    k0 = ox * nx + oy * ny
+    clipped = _clip_floats(_clip_floats(poly, nx, ny, k0 + half_w), -nx, -ny, -(k0 - half_w))
+    if not clipped:
         return _MISS
-    return float(np.min((clipped - o) @ d)) - half_d
+    return min((x - ox) * dx + (y - oy) * dy for x, y in clipped) - half_d
 
 
 # --------------------------------------------------------------------------- fitting

@@ -394,12 +394,12 @@ class DescendUntilSkinContact(MovingBehaviour):
 
     def _lowest(self) -> float:
         skin = self.rig.skin
-        lows = [
-            fp.min_z
-            for fp in (skin.footprint(pad.name) for pad in skin.pads())
-            if all(self.area.contains(c) for c in fp.corners)
-        ]
-        return min(lows, default=math.inf)
+        lowest = math.inf
+        for pad in skin.pads():
+            fp = skin.footprint(pad.name)
+            if fp.min_z < lowest and all(self.area.contains(c) for c in fp.corners):
+                lowest = fp.min_z
+        return lowest
 
     def _fast_guard(self) -> bool:
         if self._guard():
@@ -425,8 +425,7 @@ class DescendUntilSkinContact(MovingBehaviour):
             fp = skin.footprint(pad.name)
             # Pads wholly over the table only: a pad reaching back over the base
             # has its lowest corner there, where no object can stand.
-            over = all(self.area.contains(c) for c in fp.corners)
-            if over and fp.min_z <= self.floor:
+            if fp.min_z <= self.floor and all(self.area.contains(c) for c in fp.corners):
                 return True
         return False
 

@@ -23,6 +23,13 @@ time of a run into:
 
 The timers add about 1 µs per wrapped call, a few per cent of the run. The figures are
 medians over ``--repeat`` runs. Speed targets live here, not in the tests.
+
+``x bare`` is the figure that does not depend on the machine: the run's wall time over
+the wall time of stepping the same world bare (a fresh rig on the same scene, nothing
+but ``stepSimulation``) for the same rig time, measured in the same process right
+before the run. ``--timers off`` runs without the breakdown's timers, for that ratio
+alone. Targets (issue: speed): at most 3x for ``clear_table`` and 4x for
+``clear_table_plus``; ``--max-bare`` exits 1 above a ratio.
 """
 
 from __future__ import annotations
@@ -117,11 +124,44 @@ class _TimeLeaves:
                 setattr(arm, name, c.wrap(getattr(arm, name), "safety"))
 
 
-def run_once(tree: str, scene: Scene, viz: bool) -> dict[str, Any]:
-    """One timed run; the breakdown in seconds and the run's outcome."""
+def bare_physics_s(scene: Scene, rig_time_s: float) -> float:
+    """Wall seconds of stepping ``scene``'s world bare for ``rig_time_s`` of rig time.
+
+    A fresh rig on the same scene (arm at home, objects at rest), then nothing but
+    ``stepSimulation`` at the scene's physics rate: the cost of the physics alone,
+    the denominator of the ``x bare`` ratio.
+    """
+    rig = SimRig(scene)
+    try:
+        p, c = rig._p, rig._client
+        n = int(round(rig_time_s * float(scene.rates["physics_hz"])))
+        t0 = time.perf_counter()
+        for _ in range(n):
+            p.stepSimulation(physicsClientId=c)
+        return time.perf_counter() - t0
+    finally:
+        rig.close()
+
+
+def run_once(
+    tree: str, scene: Scene, viz: bool, timers: bool = True, rig_time_hint: float = 130.0
+) -> dict[str, Any]:
+    """One timed run; the breakdown in seconds, the run's outcome and its ``x bare`` ratio.
+
+    The bare physics is stepped first for ``rig_time_hint`` (the previous run's rig
+    time, or a guess) and scaled to this run's rig time, so both are measured on the
+    same warm process a moment apart.
+    """
+    bare = bare_physics_s(scene, rig_time_hint)
     clocks = Clocks()
     rig = SimRig(scene)
     try:
+        if not timers:
+            loaded = load_tree(tree)
+            py_trees.blackboard.Blackboard.clear()
+            result = Runner(loaded, rig, max_time=900.0).run()
+            info = rig.info()
+            return _outcome(result, info, {p: 0.0 for p in PARTS}, bare, rig_time_hint)
         rig._p = _TimedPybullet(rig._p, clocks)
         for comp in (rig.skin, rig.ft):
             for name in ("accumulate", "sample"):
@@ -151,6 +191,14 @@ def run_once(tree: str, scene: Scene, viz: bool) -> dict[str, Any]:
         "viewer": t["viewer"],
     }
     parts["other"] = max(0.0, wall - sum(parts.values()))
+    return _outcome(result, info, parts, bare, rig_time_hint)
+
+
+def _outcome(
+    result: Any, info: dict[str, Any], parts: dict[str, float], bare: float, hint: float
+) -> dict[str, Any]:
+    wall = result.wall_time_s
+    bare_same = bare * result.rig_time_s / max(hint, 1e-9)
     return {
         "status": result.status,
         "objects_in_bin": info.get("objects_in_bin"),
@@ -159,6 +207,8 @@ def run_once(tree: str, scene: Scene, viz: bool) -> dict[str, Any]:
         "rig_time_s": result.rig_time_s,
         "wall_time_s": wall,
         "real_time_factor": result.rig_time_s / wall,
+        "bare_physics_s": bare_same,
+        "x_bare": wall / max(bare_same, 1e-9),
         "seconds": parts,
     }
 
@@ -174,6 +224,8 @@ def summarise(runs: list[dict[str, Any]]) -> dict[str, Any]:
         "rig_time_s": med(r["rig_time_s"] for r in runs),
         "wall_time_s": med(r["wall_time_s"] for r in runs),
         "real_time_factor": med(r["real_time_factor"] for r in runs),
+        "bare_physics_s": med(r["bare_physics_s"] for r in runs),
+        "x_bare": med(r["x_bare"] for r in runs),
         "seconds": {p: med(r["seconds"][p] for r in runs) for p in PARTS},
         "share": {p: med(r["seconds"][p] / r["wall_time_s"] for r in runs) for p in PARTS},
     }
@@ -188,14 +240,28 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--viz", choices=["none", "plain"], default="none")
     ap.add_argument("--json", metavar="FILE", help="also write the results as JSON")
     ap.add_argument("--min-rtf", type=float, default=None, help="target real-time factor")
+    ap.add_argument(
+        "--max-bare", type=float, default=None, help="target: at most this many times the bare physics"
+    )
+    ap.add_argument(
+        "--timers",
+        choices=["on", "off"],
+        default="on",
+        help="off: no breakdown, only the wall time and its x bare ratio (default on)",
+    )
     args = ap.parse_args(argv)
     scene = load_scene(args.scene) if args.scene else Scene.default()
     trees = args.tree or list(TREES)
     out: dict[str, Any] = {"scene": args.scene or "default", "trees": {}}
     for tree in trees:
-        runs = [run_once(tree, scene, args.viz == "plain") for _ in range(args.repeat)]
+        runs: list[dict[str, Any]] = []
+        hint = 130.0
+        for _ in range(args.repeat):
+            runs.append(run_once(tree, scene, args.viz == "plain", args.timers == "on", hint))
+            hint = runs[-1]["rig_time_s"]
         out["trees"][tree] = summarise(runs)
-    head = ["tree", "status", "binned", "refused", "rig s", "wall s", "x real time"]
+    head = ["tree", "status", "binned", "refused", "rig s", "wall s", "bare s", "x bare"]
+    head += ["x real time"]
     print(" | ".join(head + [f"{p} %" for p in PARTS]))
     for tree, s in out["trees"].items():
         cells = [
@@ -205,12 +271,19 @@ def main(argv: list[str] | None = None) -> int:
             ",".join(str(b) for b in s["commands_refused"]),
             f"{s['rig_time_s']:.1f}",
             f"{s['wall_time_s']:.2f}",
+            f"{s['bare_physics_s']:.2f}",
+            f"{s['x_bare']:.2f}",
             f"{s['real_time_factor']:.1f}",
         ]
         cells += [f"{100 * s['share'][p]:.0f}" for p in PARTS]
         print(" | ".join(cells))
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=2) + "\n")
+    if args.max_bare is not None:
+        dear = [t for t, s in out["trees"].items() if s["x_bare"] > args.max_bare]
+        if dear:
+            print(f"above {args.max_bare:g}x the bare physics: {', '.join(dear)}", file=sys.stderr)
+            return 1
     if args.min_rtf is not None:
         slow = [t for t, s in out["trees"].items() if s["real_time_factor"] < args.min_rtf]
         if slow:

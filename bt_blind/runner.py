@@ -104,6 +104,31 @@ class RunResult:
         }
 
 
+class _Tree(py_trees.trees.BehaviourTree):
+    """py_trees' BehaviourTree, whose tick skips the walk over every node for visitors
+    when it has no visitors and no tick handlers (the usual run: a walk of the whole
+    tree per tick that does nothing); otherwise py_trees' own tick."""
+
+    def tick(
+        self,
+        pre_tick_handler: Any = None,
+        post_tick_handler: Any = None,
+    ) -> None:
+        """Tick the tree once (see :meth:`py_trees.trees.BehaviourTree.tick`)."""
+        if (
+            self.visitors
+            or self.pre_tick_handlers
+            or self.post_tick_handlers
+            or pre_tick_handler is not None
+            or post_tick_handler is not None
+        ):
+            super().tick(pre_tick_handler, post_tick_handler)
+            return
+        for _node in self.root.tick():
+            pass
+        self.count += 1
+
+
 class Runner:
     """Ticks one loaded tree on one rig; see the module docstring for the cycle and endings."""
 
@@ -133,7 +158,7 @@ class Runner:
         self.events.subscribe(lambda e: self._notify("on_event", e))
         self.root, self.nodes = tree.take_root()
         self.nodes: list[NodeInfo]
-        self.tree = py_trees.trees.BehaviourTree(self.root)
+        self.tree = _Tree(self.root)
         self.tick_count = 0
         self.wall_start: float | None = None
         self.rig_start: float = 0.0

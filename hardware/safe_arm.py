@@ -10,6 +10,7 @@ It never changes a command. :meth:`SafeArm.poll` is the wrist-force stop.
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -184,10 +185,13 @@ class SafeArm:
         if self.ft is None:
             return
         w = self.ft.wrench()
-        f = np.asarray(w.force, dtype=float)
-        self._last_force = f
-        mag = float(np.linalg.norm(f))
+        fx, fy, fz = w.force
+        mag = math.sqrt(fx * fx + fy * fy + fz * fz)  # every tick: floats, not a numpy norm
         lim = self.limits.force_limit
+        if not self.force_latched and mag <= lim:
+            return  # the common case; the force is kept only while the guard holds
+        f = np.array((fx, fy, fz), dtype=float)
+        self._last_force = f
         if not self.force_latched and mag > lim:
             self.force_latched = True
             moving = self._inner_id is not None and self.arm.motion().moving

@@ -66,8 +66,18 @@ def matrix_to_quat(R: np.ndarray) -> np.ndarray:
 def pose_matrix(
     position: np.ndarray | tuple[float, ...], quat: np.ndarray | tuple[float, ...]
 ) -> np.ndarray:
-    """The 4x4 homogeneous pose of a position and a unit quaternion (x, y, z, w)."""
-    T = np.eye(4)
-    T[:3, :3] = quat_to_matrix(quat)
-    T[:3, 3] = position
-    return T
+    """The 4x4 homogeneous pose of a position and a unit quaternion (x, y, z, w).
+
+    Built from plain floats in one array call (the simulation reads link frames
+    this way at every physics substep); the same numbers as :func:`quat_to_matrix`.
+    """
+    x, y, z, w = (float(v) for v in quat)
+    px, py, pz = (float(v) for v in position)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w), px],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w), py],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y), pz],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )

@@ -31,8 +31,6 @@ from hardware.interfaces import Wrench
 
 __all__ = ["SimForceTorque"]
 
-_ZERO6 = np.zeros(6)
-_ZERO6.setflags(write=False)
 _BLOCK = 2048
 
 
@@ -53,10 +51,13 @@ class SimForceTorque:
         fidelity: dict | None = None,
         period: float = 1.0 / 150.0,
         moving: Callable[[], bool] | None = None,
+        flange_frame: Callable[[], tuple[float, ...]] | None = None,
     ) -> None:
         fid = dict(fidelity or {})
         self._tool = set(tool_links)
         self._flange = flange_pose
+        #: The flange's origin and z axis as six floats (the rig reads them without a matrix).
+        self._frame = flange_frame or self._frame_of_pose
         self._h = float(period)
         tau = float(fid.get("ft_filter_s", 0.0))
         #: The filter's gain per sample (1: no filter).
@@ -77,25 +78,31 @@ class SimForceTorque:
         self._rng = rng
         d = rng.normal(size=3)
         d /= max(float(np.linalg.norm(d)), 1e-9)
-        self._bias = np.concatenate(
+        self._bias: list[float] = np.concatenate(
             [d * self._bias_size, rng.normal(size=3) * 0.05 * self._bias_size]
-        )
-        self._offset = np.zeros(6)
-        self._acc = np.zeros(6)
+        ).tolist()
+        self._offset = [0.0] * 6
+        self._acc = [0.0] * 6
         self._acc_any = False
-        self._last_true = _ZERO6
-        self._mean = _ZERO6
+        self._last_true: list[float] | None = None
         self._index = -1  # samples taken so far - 1
         self._noise_scale = np.array([self._noise_f] * 3 + [self._noise_t] * 3)
-        self._blocks: list[np.ndarray] = []
+        self._blocks: list[list[list[float]] | None] = []
         self._cached: tuple[int, Wrench] | None = None
-        self._sig = np.zeros(6)  # the filtered wrench of contacts and inertia
+        self._sig = [0.0] * 6  # the filtered wrench of contacts and inertia
         self._sig_live = False
         self._noise_state = np.zeros(6)  # the filter's state for the noise
         self._walk = np.zeros(6)  # the drift so far
-        self._pos: list[np.ndarray] = []  # the flange's last positions (inertial force)
+        self._pos: list[tuple[float, float, float]] = []  # the flange's last positions
 
-    def contact_wrench(self, contacts: tuple) -> np.ndarray | None:
+    def _frame_of_pose(self) -> tuple[float, ...]:
+        T = self._flange()
+        return (
+            float(T[0, 3]), float(T[1, 3]), float(T[2, 3]),
+            float(T[0, 2]), float(T[1, 2]), float(T[2, 2]),
+        )  # fmt: skip
+
+    def contact_wrench(self, contacts: tuple) -> list[float] | None:
         """Force and torque (about the flange) of one substep's contacts on the tool, base frame.
 
         None when no contact touches the tool.
@@ -108,7 +115,7 @@ class SimForceTorque:
             if c[3] not in self._tool:
                 continue
             if w is None:
-                ox, oy, oz = (float(v) for v in self._flange()[:3, 3])
+                ox, oy, oz = self._frame()[:3]
                 w = [0.0] * 6
             fn, n, f1, l1, f2, l2 = c[9], c[7], c[10], c[11], c[12], c[13]
             fx = fn * n[0] + f1 * l1[0] + f2 * l2[0]
@@ -121,57 +128,74 @@ class SimForceTorque:
             w[3] += ry * fz - rz * fy
             w[4] += rz * fx - rx * fz
             w[5] += rx * fy - ry * fx
-        return None if w is None else np.array(w)
+        return w
 
     def accumulate(self, contacts: tuple) -> None:
         """Add one substep's tool contacts (called only for substeps with contacts, and once
         with ``()`` when they end)."""
         w = self.contact_wrench(contacts) if contacts else None
         if w is None:
-            self._last_true = _ZERO6
+            self._last_true = None
             return
-        self._acc += w
+        acc = self._acc
+        for k in range(6):
+            acc[k] += w[k]
         self._acc_any = True
         self._last_true = w
 
     def sample(self, substeps: int = 1) -> None:
-        """Close a sample period of ``substeps`` substeps (the reading is made lazily by :meth:`wrench`)."""
+        """Close a sample period of ``substeps`` substeps (the reading is made lazily by :meth:`wrench`).
+
+        Six numbers per substep: plain floats, element by element as numpy would add
+        them, so the readings are the same to the bit and an order of magnitude cheaper.
+        """
+        x: list[float] | None = None
         if self._acc_any:
-            self._mean = self._acc / max(substeps, 1)
-            self._acc = np.zeros(6)
+            n = max(substeps, 1)
+            x = [v / n for v in self._acc]
+            self._acc = [0.0] * 6
             self._acc_any = False
-        else:
-            self._mean = _ZERO6
         self._index += 1
-        x = self._mean
         if self._mass > 0:
             fi = self._inertial()
-            if fi is not _ZERO6:
-                x = x + fi
+            if fi is not None:
+                x = fi if x is None else [a + b for a, b in zip(x, fi)]  # noqa: B905 - 6 long
+        sig = self._sig
         if self._alpha >= 1.0:
-            self._sig = x
-        elif self._sig_live or x is not _ZERO6:
-            self._sig = self._sig + self._alpha * (x - self._sig)
-            self._sig_live = bool(np.abs(self._sig).max() > 1e-9) or x is not _ZERO6
+            self._sig = x if x is not None else [0.0] * 6
+            self._sig_live = x is not None
+        elif self._sig_live or x is not None:
+            a = self._alpha
+            if x is None:
+                sig = [s + a * (0.0 - s) for s in sig]
+            else:
+                sig = [s + a * (v - s) for s, v in zip(sig, x)]  # noqa: B905 - 6 long
+            self._sig = sig
+            self._sig_live = max(abs(s) for s in sig) > 1e-9 or x is not None
 
-    def _inertial(self) -> np.ndarray:
-        """The wrench ``-m a`` of the tool's mass (about 8 cm out along the flange's z axis)."""
-        if not self._moving() and not self._pos:
-            return _ZERO6
-        T = self._flange()
-        self._pos.append(T[:3, 3].copy())
-        if len(self._pos) > 3:
-            del self._pos[0]
-        if len(self._pos) < 3:
-            return _ZERO6
-        p0, p1, p2 = self._pos
-        a = (p2 - 2.0 * p1 + p0) / (self._h * self._h)
-        if not self._moving() and float(np.abs(p2 - p1).max()) < 1e-7:
-            self._pos.clear()  # at rest again
-        f = -self._mass * a
-        return np.concatenate([f, np.cross(T[:3, 2] * 0.08, f)])
+    def _inertial(self) -> list[float] | None:
+        """The wrench ``-m a`` of the tool's mass (about 8 cm out along the flange's z axis);
+        None while the flange is at rest."""
+        pos = self._pos
+        if not pos and not self._moving():
+            return None
+        fx_, fy_, fz_, zx, zy, zz = self._frame()
+        pos.append((fx_, fy_, fz_))
+        if len(pos) > 3:
+            del pos[0]
+        if len(pos) < 3:
+            return None
+        p0, p1, p2 = pos
+        hh = self._h * self._h
+        a = [(p2[k] - 2.0 * p1[k] + p0[k]) / hh for k in range(3)]
+        if not self._moving() and max(abs(p2[k] - p1[k]) for k in range(3)) < 1e-7:
+            pos.clear()  # at rest again
+        m = -self._mass
+        fx, fy, fz = m * a[0], m * a[1], m * a[2]
+        zx, zy, zz = zx * 0.08, zy * 0.08, zz * 0.08
+        return [fx, fy, fz, zy * fz - zz * fy, zz * fx - zx * fz, zx * fy - zy * fx]
 
-    def _noise(self, index: int) -> np.ndarray:
+    def _noise(self, index: int) -> list[float]:
         """The noise and drift of sample ``index``: drawn in blocks, in order, so they never
         depend on when (or whether) the reading was asked for."""
         b = index // _BLOCK
@@ -179,9 +203,9 @@ class SimForceTorque:
             self._blocks.append(self._draw_block())
             if len(self._blocks) > 2:
                 self._blocks[len(self._blocks) - 3] = None  # type: ignore[call-overload]
-        return self._blocks[b][index % _BLOCK]
+        return self._blocks[b][index % _BLOCK]  # type: ignore[index]
 
-    def _draw_block(self) -> np.ndarray:
+    def _draw_block(self) -> list[list[float]]:
         """The next ``_BLOCK`` samples of filtered noise plus drift."""
         w = self._rng.normal(size=(_BLOCK, 6))
         a = self._alpha
@@ -202,12 +226,12 @@ class SimForceTorque:
             walk = self._walk + np.cumsum(steps, axis=0)
             self._walk = walk[-1].copy()
             out += walk
-        return out
+        return out.tolist()
 
     def true_wrench(self) -> Wrench:
         """Noise- and bias-free contact wrench of the last substep (tests and diagnostics only)."""
-        w = self._last_true
-        return Wrench(tuple(float(x) for x in w[:3]), tuple(float(x) for x in w[3:]))
+        w = self._last_true or [0.0] * 6
+        return Wrench((w[0], w[1], w[2]), (w[3], w[4], w[5]))
 
     # ------------------------------------------------------------------ ForceTorque protocol
 
@@ -216,19 +240,19 @@ class SimForceTorque:
         i = self._index
         if self._cached is not None and self._cached[0] == i:
             return self._cached[1]
-        v = self._sig + self._bias - self._offset
+        # (signal + bias - offset) + noise, element by element as numpy would add them
+        v = [s + b - o for s, b, o in zip(self._sig, self._bias, self._offset)]  # noqa: B905
         if i >= 0:
-            v = v + self._noise(i)
-        vl = v.tolist()
-        w = Wrench((vl[0], vl[1], vl[2]), (vl[3], vl[4], vl[5]))
+            v = [a + n for a, n in zip(v, self._noise(i))]  # noqa: B905 - 6 long
+        w = Wrench((v[0], v[1], v[2]), (v[3], v[4], v[5]))
         self._cached = (i, w)
         return w
 
     def zero(self) -> None:
         """Take the present reading as the offset, as zeroFtSensor: bias and load, and (unless
         ``ft_zero_exact``) the present sample's noise and the drift so far."""
-        offset = self._sig + self._bias
+        offset = [s + b for s, b in zip(self._sig, self._bias)]  # noqa: B905 - 6 long
         if not self._zero_exact and self._index >= 0:
-            offset = offset + self._noise(self._index)
+            offset = [a + n for a, n in zip(offset, self._noise(self._index))]  # noqa: B905
         self._offset = offset
         self._cached = None

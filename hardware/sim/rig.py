@@ -264,7 +264,7 @@ class SimRig:
         self.raw_arm = SimArm(
             p, c, self.robot, self.clock.now, stop_latency=float(fid["stop_latency_s"])
         )
-        self._link_cache: dict[int, np.ndarray] = {}
+        self._link_cache: dict[int, Any] = {}  # frames, inverses and raw states by key
         self._painted: Scene | None = None  # the recording colours, set again on every build
         self.skin = SimSkin(
             {name: self.robot.link_index[name] for name in PAD_LINKS},
@@ -287,6 +287,7 @@ class SimRig:
             fid,
             period=1.0 / float(rates["ft_hz"]),
             moving=self.raw_arm.commanded,
+            flange_frame=self._flange_frame,
         )
         self.arm: SimArm | SafeArm = (
             self.raw_arm
@@ -336,9 +337,27 @@ class SimRig:
             T = self._link_cache[key] = np.linalg.inv(self._link_matrix(link))
         return T
 
+    def _link_state(self, link: int) -> tuple:
+        """PyBullet's link state (world position and quaternion of the link frame), read
+        once per substep like the frames."""
+        key = -2000 - link
+        s = self._link_cache.get(key)
+        if s is None:
+            s = self._link_cache[key] = self._p.getLinkState(
+                self.robot.body, link, physicsClientId=self._client
+            )
+        return s
+
     def _read_link(self, link: int) -> np.ndarray:
-        s = self._p.getLinkState(self.robot.body, link, physicsClientId=self._client)
+        s = self._link_state(link)
         return pose_matrix(s[4], s[5])
+
+    def _flange_frame(self) -> tuple[float, ...]:
+        """The flange's origin and z axis (six floats) at the current substep, for the F/T
+        sensor: the same numbers as :meth:`_link_matrix`'s, without building the matrix."""
+        s = self._link_state(TOOL_LINK)
+        (px, py, pz), (x, y, z, w) = s[4], s[5]
+        return (px, py, pz, 2 * (x * z + y * w), 2 * (y * z - x * w), 1 - 2 * (x * x + y * y))
 
     # ------------------------------------------------------------------ time
 
@@ -365,6 +384,7 @@ class SimRig:
                 arm.control(t_next)
                 p.stepSimulation(physicsClientId=c)
                 links.clear()
+                arm.stepped()
                 contacts = p.getContactPoints(bodyA=body, physicsClientId=c)
                 if contacts or had:
                     skin.accumulate(contacts)

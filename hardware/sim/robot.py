@@ -189,6 +189,7 @@ class SimArm:
 
     def reset(self) -> None:
         """No command; hold the present configuration."""
+        self.stepped()
         self._cmd: _Command | None = None
         self._state = MotionState(moving=False, progress=1.0, error=None, command_id=self._next_id)
         self._progress = 1.0
@@ -210,10 +211,25 @@ class SimArm:
             physicsClientId=self._client,
         )
 
+    def stepped(self) -> None:
+        """The physics moved (a substep, a reset): the joint and TCP reads are taken afresh.
+
+        The rig calls it after every ``stepSimulation``; between two steps the joints
+        cannot change, so each is read from PyBullet (and the TCP solved) once.
+        """
+        self._q_now: list[float] | None = None
+        self._tcp_now: Pose | None = None
+
+    def _joints_now(self) -> list[float]:
+        q = self._q_now
+        if q is None:
+            s = self._p.getJointStates(self._m.body, self._joints, physicsClientId=self._client)
+            q = self._q_now = [j[0] for j in s]
+        return q
+
     def joint_positions(self) -> np.ndarray:
         """The six joint angles (rad) from the physics."""
-        s = self._p.getJointStates(self._m.body, self._joints, physicsClientId=self._client)
-        return np.array([j[0] for j in s])
+        return np.array(self._joints_now())
 
     def joint_velocities(self) -> np.ndarray:
         """The six joint speeds (rad/s) from the physics."""
@@ -222,8 +238,11 @@ class SimArm:
 
     def tcp_pose(self) -> Pose:
         """The TCP (between the fingertips) in the base frame, from the measured joints."""
-        pos, quat = kin.matrix_to_pose(kin.fk(self.joint_positions(), TOOL))
-        return Pose(tuple(float(v) for v in pos), tuple(float(v) for v in quat))
+        pose = self._tcp_now
+        if pose is None:
+            pos, quat = kin.matrix_to_pose(kin.fk(self.joint_positions(), TOOL))
+            pose = self._tcp_now = Pose(tuple(pos.tolist()), tuple(quat.tolist()))
+        return pose
 
     def flange_matrix(self) -> np.ndarray:
         """The flange frame (4x4) from the measured joints."""

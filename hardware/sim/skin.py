@@ -302,13 +302,10 @@ class SimSkin:
         )
         rect, low, high = project_boxes(T, self._box_half)
         return [
-            Footprint(
-                pad=p.name,
-                corners=tuple((float(x), float(y)) for x, y in r),
-                min_z=float(lo),
-                max_z=float(hi),
+            Footprint(pad=p.name, corners=tuple(map(tuple, r)), min_z=lo, max_z=hi)
+            for p, r, lo, hi in zip(
+                self._pads, rect.tolist(), low.tolist(), high.tolist(), strict=True
             )
-            for p, r, lo, hi in zip(self._pads, rect, low, high, strict=True)
         ]
 
     def moved(self) -> None:
