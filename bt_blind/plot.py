@@ -19,7 +19,7 @@ from typing import Any
 
 from bt_blind.ticklog import TickLog
 
-__all__ = ["plot_run", "run_items"]
+__all__ = ["plot_run", "draw_run", "run_items"]
 
 _COLOURS = {
     "footprint": "#4a90d9",
@@ -113,6 +113,20 @@ def _title(log: TickLog) -> str:
 
 def plot_run(log: TickLog, path: str | Path, *, dpi: int = 150) -> Path:
     """Draw the run of ``log`` as a PNG at ``path``; returns the path."""
+    import matplotlib.pyplot as plt
+
+    fig = draw_run(log, dpi=dpi)
+    out = Path(path)
+    fig.tight_layout()
+    fig.savefig(out)
+    plt.close(fig)
+    return out
+
+
+def draw_run(log: TickLog, *, dpi: int = 150) -> Any:
+    """The matplotlib Figure of the run of ``log`` (what :func:`plot_run` saves): its axes
+    hold one artist per footprint, scan, contact, estimate, grasp and true outline, so a
+    test can check the marks against the log's data."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -271,8 +285,4 @@ def plot_run(log: TickLog, path: str | Path, *, dpi: int = 150) -> Path:
     ax.grid(True, lw=0.3, alpha=0.5)
     if legend:
         ax.legend(handles=legend, loc="upper left", fontsize=6, framealpha=0.9)
-    out = Path(path)
-    fig.tight_layout()
-    fig.savefig(out)
-    plt.close(fig)
-    return out
+    return fig

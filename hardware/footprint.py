@@ -80,40 +80,43 @@ def project_box(
     return rect, float(corners[:, 2].min())
 
 
+_SIGNS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
+
+
 def project_boxes(
     T_pads: np.ndarray, half: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`project_box` for many pads at once: rectangles (N, 4, 2), lowest and highest z (N,).
 
     ``T_pads`` (N, 4, 4) are the pads' centre frames and ``half`` (N, 3) their half
-    extents (length / 2, width / 2, thickness / 2). A box's extent along a unit
-    direction ``u`` is its centre's ``c . u`` plus or minus ``sum_j |R_j . u| h_j``
-    (``R_j`` its axes): the same rectangle and heights as the eight corners give,
-    without making them. The simulated skin asks for every pad's footprint at
-    every tick of a descent.
+    extents (length / 2, width / 2, thickness / 2). One numpy pass for every pad: the
+    simulated skin's footprints, asked for every tick by the descent, cost one call.
     """
     T = np.asarray(T_pads, dtype=float)
-    h = np.asarray(half, dtype=float)
-    R = T[:, :3, :3]
-    t = T[:, :3, 3]
+    local = _SIGNS[None, :, :] * np.asarray(half, dtype=float)[:, None, :]  # (N, 8, 3)
+    corners = np.einsum("nij,nkj->nki", T[:, :3, :3], local) + T[:, None, :3, 3]
     u = T[:, :2, 0].copy()
     nu = np.hypot(u[:, 0], u[:, 1])
     flat = nu <= _VERTICAL_TOL
-    if flat.any():
-        u[flat] = T[flat, :2, 1]
-        nu = np.hypot(u[:, 0], u[:, 1])
+    u[flat] = T[flat, :2, 1]
+    nu = np.hypot(u[:, 0], u[:, 1])
     u = np.where((nu > _VERTICAL_TOL)[:, None], u / np.maximum(nu, 1e-300)[:, None], [1.0, 0.0])
-    ux, uy = u[:, 0:1], u[:, 1:2]
-    # each box axis (the columns of R) projected on u, on v = perp(u) and on z
-    ea = (np.abs(R[:, 0, :] * ux + R[:, 1, :] * uy) * h).sum(axis=1)
-    eb = (np.abs(R[:, 1, :] * ux - R[:, 0, :] * uy) * h).sum(axis=1)
-    ez = (np.abs(R[:, 2, :]) * h).sum(axis=1)
-    ca = t[:, 0] * u[:, 0] + t[:, 1] * u[:, 1]
-    cb = t[:, 1] * u[:, 0] - t[:, 0] * u[:, 1]
-    a0, a1, b0, b1 = (ca - ea)[:, None], (ca + ea)[:, None], (cb - eb)[:, None], (cb + eb)[:, None]
     v = np.stack([-u[:, 1], u[:, 0]], axis=1)
-    rect = np.stack([a0 * u + b0 * v, a1 * u + b0 * v, a1 * u + b1 * v, a0 * u + b1 * v], axis=1)
-    return rect, t[:, 2] - ez, t[:, 2] + ez
+    xy = corners[..., :2]
+    a = np.einsum("nki,ni->nk", xy, u)
+    b = np.einsum("nki,ni->nk", xy, v)
+    a0, a1, b0, b1 = a.min(1), a.max(1), b.min(1), b.max(1)
+    rect = np.stack(
+        [
+            a0[:, None] * u + b0[:, None] * v,
+            a1[:, None] * u + b0[:, None] * v,
+            a1[:, None] * u + b1[:, None] * v,
+            a0[:, None] * u + b1[:, None] * v,
+        ],
+        axis=1,
+    )
+    z = corners[..., 2]
+    return rect, z.min(1), z.max(1)
 
 
 def footprint_from_matrix(

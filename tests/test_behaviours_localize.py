@@ -57,7 +57,8 @@ def test_linear_scan_finds_p1_on_the_object_and_the_probe_finds_p2() -> None:
     # contact along v2 = +x.
     assert c[1] == pytest.approx(p2[1])
     assert c[0] == pytest.approx(max(p1[0], p2[0] + 0.055))
-    assert np.hypot(c[0] - can.x, c[1] - can.y) < 0.08
+    # 8 mm from the centre on this noiseless rig (a sixth of the can's radius).
+    assert np.hypot(c[0] - can.x, c[1] - can.y) < 0.2 * can.r
     # min_z 0.14 - grasp_drop 0.03, capped at max_grasp_height 0.10 above the table.
     assert bb("/grasp_z") == pytest.approx(0.10)
     st, _ = run_behaviour(

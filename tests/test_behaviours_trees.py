@@ -72,4 +72,6 @@ def test_examples_run() -> None:
     _, res = _run("examples/localize_only", [Cyl(0.0, 0.7)])
     assert res.status == "SUCCESS"
     c = py_trees.blackboard.Blackboard.get("/found_center")
-    assert abs(c[0]) < 0.08 and abs(c[1] - 0.7) < 0.08
+    # One probe pair on a noiseless rig: the rays' crossing is 2.9 cm from the axis of this
+    # 5 cm cylinder (the contacts are on its surface, not on lines through its centre).
+    assert math.hypot(c[0], c[1] - 0.7) < 0.6 * 0.05, c

@@ -1,14 +1,17 @@
 """End to end in the PyBullet simulator: the shipped pipeline trees clear the paper's scenes.
 
-Each test builds a fresh SimRig, runs a bundled tree through the Runner and
-checks the physics' own count of objects in the basket (``rig.info()``), the
-events, and the rig time against the paper's real-robot figures (197 s to
-clear one object, 87 s to sweep an empty table).
+Each test builds a fresh SimRig with the realistic sensor model, runs a bundled
+tree through the Runner on one traced scene and checks the mechanism: the
+physics' own count of objects in the basket (``rig.info()``) and the events
+that led there. Rates and times against the paper's are campaign claims, made
+in tests/test_campaign_rates.py (marked ``campaign``) over many runs, never
+here on one seed.
 """
 
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import py_trees
 import pytest
@@ -16,6 +19,7 @@ import pytest
 from bt_blind.loader import load_tree
 from bt_blind.runner import Runner
 
+ROOT = Path(__file__).resolve().parents[1]
 sim = pytest.importorskip("hardware.sim")
 if not hasattr(sim, "SimRig"):
     pytest.skip("hardware.sim has no SimRig yet", allow_module_level=True)
@@ -48,12 +52,12 @@ def _describe(result) -> str:
     return "\n".join(lines)
 
 
-def test_default_scene_is_cleared_faster_than_the_paper() -> None:
+def test_default_scene_is_cleared() -> None:
     res, info = _run("clear_table", sim.Scene.default())
     assert res.status == "SUCCESS", _describe(res)
     assert info["objects_in_bin"] == 1, _describe(res)
     assert _kinds(res, "skin_contact") and _kinds(res, "object_binned")
-    assert res.rig_time_s < 197.0, _describe(res)
+    assert len(_kinds(res, "ft_contact")) >= 2  # p1 on a scan line, p2 orthogonal to it
 
 
 def test_empty_table_is_swept_without_contact() -> None:
@@ -63,16 +67,14 @@ def test_empty_table_is_swept_without_contact() -> None:
     assert not _kinds(res, "skin_contact"), _describe(res)
     assert not _kinds(res, "ft_contact")
     assert info["objects_in_bin"] == 0
-    assert res.rig_time_s < 87.0, _describe(res)
 
 
 def test_two_objects_are_both_cleared() -> None:
-    # The mechanism (the sweep goes on after a bin and finds the second object) under the
-    # ideal sensors: with the realistic F/T noise the paper's 6 N threshold can miss a
-    # can that slides away (about 4.4 N of friction), which the campaigns measure.
-    objs = [sim.ObjectSpec("can", (0.25, 0.75), 0.0), sim.ObjectSpec("can", (-0.2, 0.55), 0.0)]
-    scene = dataclasses.replace(sim.Scene(profile="ideal"), objects=objs, name="default")
-    res, info = _run("clear_table", scene)
+    # The mechanism: the sweep goes on after a bin and finds the second object. The
+    # shipped two-object scene (the paper's two positions), realistic sensors.
+    from bt_blind.rigs import load_scene
+
+    res, info = _run("clear_table", load_scene(str(ROOT / "scenes" / "two_objects.yaml")))
     assert res.status == "SUCCESS", _describe(res)
     assert info["objects_in_bin"] == 2, _describe(res)
     assert len(_kinds(res, "object_binned")) == 2
@@ -120,4 +122,3 @@ def test_tall_objects_are_localized_grasped_and_binned(spec) -> None:
     assert res.status == "SUCCESS", _describe(res)
     assert info["objects_in_bin"] == 1, _describe(res)
     assert _kinds(res, "skin_contact") and len(_kinds(res, "ft_contact")) >= 2
-    assert res.rig_time_s < 197.0, _describe(res)

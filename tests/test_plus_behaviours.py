@@ -75,7 +75,6 @@ def test_default_scene_is_cleared_with_a_fitted_outline() -> None:
     assert math.dist(fit["center"], truth[0][0]) < 0.02, (fit, truth[0])
     assert math.dist(truth[0][0], (0.0, 0.6)) < 0.03, truth[0]
     assert 0.06 <= fit["width"] <= fit["length"] <= 0.13, fit
-    assert res.rig_time_s < 197.0, _describe(res)
     grasp = [e for e in res.events if e.kind == "grasp_result" and e.data.get("success")]
     # The jaws measure the can: closed at its diameter, on two faces of the outline.
     assert grasp and abs(grasp[0].data["width"] - 0.102) < 0.01, grasp
@@ -99,10 +98,7 @@ def test_block_near_the_basket_is_grasped_after_one_localization() -> None:
     # Two failure modes fixed together: the probes wind wrist 3 up (the line to the
     # tool-down orientation then needs it past its limit; the wrist is unwound first),
     # and approaches from the basket's side are blocked by its wall (they are tried last).
-    # The mechanism, with ideal sensors (the campaigns report the realistic ones).
-    scene = sim.Scene(
-        objects=[sim.ObjectSpec("block", (0.1, 0.7), 45.0)], profile="ideal", name="default"
-    )
+    scene = sim.Scene(objects=[sim.ObjectSpec("block", (0.1, 0.7), 45.0)], name="default")
     res, info = _run(scene)
     assert info["objects_in_bin"] == 1, _describe(res)
     assert len(_fits(res)) == 1, _describe(res)

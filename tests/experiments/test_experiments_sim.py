@@ -37,8 +37,9 @@ def test_cli_campaign_end_to_end_resume_and_report(tmp_path):
     assert sorted(r["run_id"] for r in rows) == ["shapes-00000", "shapes-00001"]
     can = next(r for r in rows if r["index"] == 0)
     assert can["scene"]["objects"] == [{"type": "can", "xy": [0.0, 0.6], "yaw_deg": 0.0}]
-    assert can["objects_total"] == 1 and can["status"] in ("SUCCESS", "FAILURE", "TIMEOUT")
-    assert can["success"] == can["objects_in_bin"] / 1
+    # The traced run: the can at the paper's (0, 0.6) with the campaign's seed is binned.
+    assert can["objects_total"] == 1 and can["status"] == "SUCCESS", can
+    assert can["objects_in_bin"] == 1 and can["success"] == 1.0
     assert 0 < can["rig_time_s"] <= 600 and can["tree"] == "clear_table"
     assert isinstance(can["grasp_attempts"], int)
     # The simulation's final pose of each object, for the report's tipped-or-slid count.

@@ -187,9 +187,13 @@ def test_a_fault_mid_scan_stops_the_arm_and_exits_3(
     try:
         log = tmp_path / "run.jsonl"
         p = _run(emu.config, "clear_table", log)
-        time.sleep(8.0)  # connected and sweeping
+        # connected and sweeping: the arm moving (waited for, however long the start takes)
+        deadline = time.monotonic() + 90.0
+        moving = 0.0
+        while moving <= 0.01 and p.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.1)
+            moving = np.max(np.abs(json.loads(emu.say("state"))["qd"]))
         assert p.poll() is None, p.communicate()
-        moving = np.max(np.abs(json.loads(emu.say("state"))["qd"]))
         assert moving > 0.01  # the arm was moving when the fault came
         emu.say(fault)
         out, err = p.communicate(timeout=30)
@@ -198,7 +202,7 @@ def test_a_fault_mid_scan_stops_the_arm_and_exits_3(
         lines = [line for line in err.strip().splitlines() if line.startswith("bt-blind")]
         assert len(lines) == 1 and f"rig fault: {device}" in lines[0] and words in lines[0], err
         assert "Traceback" not in err
-        while time.monotonic() - t_exit < 2.0:  # at rest within the controller's stopping time
+        while time.monotonic() - t_exit < 20.0:  # comes to rest (generous: the event, not its time)
             if np.max(np.abs(json.loads(emu.say("state"))["qd"])) < 0.01:
                 break
             time.sleep(0.05)

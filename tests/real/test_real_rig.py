@@ -8,6 +8,7 @@ pymodbus's Modbus TCP server, the skin a UDP sender: every byte stays on
 from __future__ import annotations
 
 import json
+import re
 import socket
 import threading
 import time
@@ -28,6 +29,34 @@ from hardware.ur import URArm, URForceTorque
 from hardware.ur.standin import StandInRobot
 
 from .conftest import free_port
+
+
+class SkippingClock(WallClock):
+    """The wall clock, which a test can move ahead at once (a stalled control loop, seen by
+    the host watchdog, without the test waiting on the wall clock for it)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.offset = 0.0
+
+    def now(self) -> float:
+        return super().now() + self.offset
+
+    def skip(self, seconds: float) -> None:
+        """Let ``seconds`` pass on this clock at once."""
+        self.offset += seconds
+
+
+def wait_for(what, timeout: float = 20.0, poll: float = 0.02):
+    """Poll ``what()`` until it returns something true (returned), or fail after ``timeout`` s:
+    a generous bound on an event, never a claim about how long it took."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        got = what()
+        if got:
+            return got
+        time.sleep(poll)
+    raise AssertionError(f"not seen within {timeout:g} s: {what}")
 
 
 class SkinStream:
@@ -59,13 +88,13 @@ def rig_env(rg_server: RGSimServer, loopback_config) -> Iterator[dict]:
     """A RealRig over stand-ins: robot (stand-in), gripper (Modbus TCP), skin (UDP)."""
     skin_port = free_port(socket.SOCK_DGRAM)
     cfg_path = loopback_config(gripper_port=rg_server.port, skin_port=skin_port)
-    cfg_path.write_text(
+    cfg_path.write_text(  # a generous host watchdog: the watchdog test moves the clock ahead
         cfg_path.read_text().replace(
-            "timeout: 0.5                  # s: the longest", "timeout: 0.2  # s"
+            "timeout: 0.5                  # s: the longest", "timeout: 2.0  # s: the longest"
         )
     )
     config = load_rig_config(cfg_path)
-    clock = WallClock()
+    clock = SkippingClock()
     robot = StandInRobot()
     arm = URArm(
         robot.control,
@@ -86,7 +115,7 @@ def rig_env(rg_server: RGSimServer, loopback_config) -> Iterator[dict]:
         clock,
         arm.joint_positions,
         detector=config.skin.detector,
-        stale_timeout=0.2,
+        stale_timeout=1.0,  # generous on a loaded machine; the stale test waits it out
     )
     time.sleep(0.05)
     rig = RealRig(config, arm=arm, ft=ft, gripper=gripper, skin=skin, clock=clock)
@@ -97,6 +126,7 @@ def rig_env(rg_server: RGSimServer, loopback_config) -> Iterator[dict]:
         "server": rg_server,
         "config": config,
         "path": cfg_path,
+        "clock": clock,
     }
     yield env
     stream.stop()
@@ -199,9 +229,15 @@ def test_a_stale_skin_stream_stops_the_arm(rig_env: dict) -> None:
     rig, robot = rig_env["rig"], rig_env["robot"]
     rig.advance(0.02)
     rig_env["stream"].stop()
-    time.sleep(0.3)
-    with pytest.raises(RigFault, match="skin: skin data is .* old"):
-        rig.advance(0.02)
+
+    def faulted() -> str | None:
+        try:
+            rig.advance(0.02)
+        except RigFault as e:
+            return str(e)
+        return None
+
+    assert re.search(r"skin: skin data is .* old", wait_for(faulted))
     assert names(robot)[-1] == "stopL"
 
 
@@ -242,9 +278,10 @@ def test_the_host_watchdog_stops_a_stalled_loop(rig_env: dict) -> None:
     rig.arm.move_linear(p.with_position(p.xyz + [0.2, 0.0, 0.0]), 0.05, 1.0)
     rig.advance(0.02)
     assert rig._moving
-    time.sleep(0.45)  # the tree "hangs" for longer than the 0.2 s watchdog
-    assert "stopL" in names(robot)
-    with pytest.raises(RigFault, match=r"watchdog: no control cycle for 0\.\d+ s \(limit 0.20 s\)"):
+    limit = rig.config.watchdog.timeout
+    rig_env["clock"].skip(limit + 0.25)  # the tree "hangs" for longer than the watchdog's limit
+    wait_for(lambda: "stopL" in names(robot))
+    with pytest.raises(RigFault, match=rf"watchdog: no control cycle for \d\.\d+ s \(limit {limit:.2f} s\)"):
         rig.advance(0.02)
 
 

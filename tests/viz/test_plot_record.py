@@ -11,7 +11,7 @@ from cli_run import run_cli as _cli
 from PIL import Image
 
 from bt_blind.loader import load_tree
-from bt_blind.plot import plot_run, run_items
+from bt_blind.plot import draw_run, plot_run, run_items
 from bt_blind.runner import Runner
 from bt_blind.ticklog import TickLogger, read_log
 
@@ -51,12 +51,48 @@ def test_the_log_holds_what_the_plot_needs(can_log):
     assert np.linalg.norm(est - np.asarray(can["xy"])) < 0.03
 
 
-def test_plot_writes_a_picture(can_log, tmp_path):
-    out = plot_run(read_log(can_log), tmp_path / "run.png")
+def test_the_plot_draws_the_logs_marks_where_the_log_puts_them(can_log, tmp_path):
+    """Each mark of the figure against the data behind it: the footprint's corners, one
+    dot per F/T contact at its point, the centre estimate's cross, the grasp's triangle,
+    the true outlines, and a legend naming each kind of mark."""
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Polygon
+
+    log = read_log(can_log)
+    items = run_items(log)
+    fig = draw_run(log)
+    try:
+        (ax,) = fig.axes
+        polys = [p.get_xy()[:-1] for p in ax.patches if isinstance(p, Polygon)]
+
+        def has_polygon(points) -> bool:
+            want = np.asarray([q[:2] for q in points], dtype=float)
+            return any(
+                got.shape == want.shape and np.allclose(got, want, atol=1e-9) for got in polys
+            )
+
+        assert has_polygon(items["footprints"][0]["corners"])
+        for line in log.truth:
+            for obj in line["objects"]:
+                assert has_polygon(obj["outline"]), (line["why"], obj["type"])
+        marks = {"o": [], "x": [], "^": []}
+        for line in ax.lines:
+            if line.get_marker() in marks and len(line.get_xdata()) == 1:
+                marks[line.get_marker()].append((line.get_xdata()[0], line.get_ydata()[0]))
+        assert np.allclose(marks["o"], [c["p"][:2] for c in items["contacts"]])
+        assert np.allclose(marks["x"], [c["center"][:2] for c in items["centres"]])
+        assert np.allclose(marks["^"], [g["pose"][:2] for g in items["grasps"]])
+        labels = [t.get_text() for t in ax.get_legend().get_texts()]
+        for label in ("pad footprint", "scan line", "F/T contact, v", "centre estimate"):
+            assert label in labels, labels
+        assert "grasp held" in labels and "true outline, start" in labels
+        arrows = [t for t in ax.texts if getattr(t, "arrow_patch", None) is not None]
+        assert len(arrows) >= len(items["scans"]) + len(items["contacts"])
+    finally:
+        plt.close(fig)
+    out = plot_run(log, tmp_path / "run.png")
     with Image.open(out) as img:
-        assert img.size[0] > 600 and img.size[1] > 600
-        pixels = np.asarray(img.convert("RGB"), dtype=float)
-    assert pixels.std() > 10  # something is drawn
+        assert img.size == (1125, 1125)  # 7.5 in at 150 dpi
 
 
 def test_plot_cli_default_output_and_a_cut_log(can_log, tmp_path):
@@ -100,7 +136,7 @@ def test_record_gif_and_mp4_in_rig_time(tmp_path):
     res = _cli(
         "run", "clear_table", "--viz", "none", "--max-time", "4", "--record", str(gif), "--fps", "5"
     )
-    assert res.returncode in (0, 1), res.stderr  # a 4 s run times out: exit 1
+    assert res.returncode == 1, res.stderr  # a 4 s run times out: exit 1
     with Image.open(gif) as img:
         assert img.n_frames == 4 * 5 + 1 + 1  # t = 0, 0.2, ..., 4.0, and the end frame
         img.seek(3)
@@ -108,7 +144,7 @@ def test_record_gif_and_mp4_in_rig_time(tmp_path):
     assert frame.shape == (240, 320, 3) and frame[20:].std() > 5
     mp4 = tmp_path / "run.mp4"
     res = _cli("run", "clear_table", "--viz", "none", "--max-time", "2", "--record", str(mp4))
-    assert res.returncode in (0, 1), res.stderr
+    assert res.returncode == 1, res.stderr  # times out too
     import imageio_ffmpeg
 
     reader = imageio_ffmpeg.read_frames(str(mp4))
