@@ -241,7 +241,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", metavar="FILE", help="also write the results as JSON")
     ap.add_argument("--min-rtf", type=float, default=None, help="target real-time factor")
     ap.add_argument(
-        "--max-bare", type=float, default=None, help="target: at most this many times the bare physics"
+        "--max-bare",
+        type=float,
+        default=None,
+        help="target: at most this many times the bare physics",
     )
     ap.add_argument(
         "--timers",

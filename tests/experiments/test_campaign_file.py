@@ -267,7 +267,9 @@ def test_logs_of_failed_runs_are_kept_and_plotted_others_get_a_command(tmp_path)
     assert cmd.startswith("bt-blind run clear_table --object can:0.12,0.68,0.0 --seed ")
     args = cmd.split()[1:]  # after 'bt-blind'
     again = _cli(*args, "--viz", "none", cwd=tmp_path)
-    recorded = next(r for r in read_results(plain / "results.jsonl") if r["run_id"] == "quick-00001")
+    recorded = next(
+        r for r in read_results(plain / "results.jsonl") if r["run_id"] == "quick-00001"
+    )
     assert again.returncode == exit_code_for(recorded["status"]), (recorded, again.stderr)
     replayed = read_log(tmp_path / "quick-00001.jsonl")
     kept = read_log(out / "logs" / "quick-00001.jsonl")  # the same run, logged by the campaign

@@ -281,7 +281,9 @@ def test_the_host_watchdog_stops_a_stalled_loop(rig_env: dict) -> None:
     limit = rig.config.watchdog.timeout
     rig_env["clock"].skip(limit + 0.25)  # the tree "hangs" for longer than the watchdog's limit
     wait_for(lambda: "stopL" in names(robot))
-    with pytest.raises(RigFault, match=rf"watchdog: no control cycle for \d\.\d+ s \(limit {limit:.2f} s\)"):
+    with pytest.raises(
+        RigFault, match=rf"watchdog: no control cycle for \d\.\d+ s \(limit {limit:.2f} s\)"
+    ):
         rig.advance(0.02)
 
 
