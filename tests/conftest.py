@@ -44,3 +44,32 @@ def tree_file(tmp_path: Path) -> Callable[..., Path]:
         return path
 
     return write
+
+
+#: Modules whose tests run whole simulated or emulated runs (10-60 s each). They are
+#: handed out first, so that ``-n auto`` does not end on one worker finishing a long
+#: test while the others are idle; the order of everything else is kept.
+LONG_MODULES = (
+    "tests/real/test_emulate.py",
+    "tests/test_plus_behaviours.py",
+    "tests/experiments/test_experiments_sim.py",
+    "tests/experiments/test_campaign_file.py",
+    "tests/test_pipeline_e2e.py",
+    "tests/test_envelope.py",
+    "tests/test_goal.py",
+    "tests/real/test_ur_control_wire.py",
+)
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Long tests first (a stable sort: the same order on every xdist worker)."""
+    root = Path(str(config.rootpath))
+
+    def long(item: pytest.Item) -> bool:
+        try:
+            rel = Path(str(item.path)).relative_to(root).as_posix()
+        except ValueError:
+            return False
+        return rel in LONG_MODULES
+
+    items.sort(key=lambda item: not long(item))

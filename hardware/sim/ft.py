@@ -179,8 +179,8 @@ class SimForceTorque:
         pos = self._pos
         if not pos and not self._moving():
             return None
-        fx_, fy_, fz_, zx, zy, zz = self._frame()
-        pos.append((fx_, fy_, fz_))
+        px, py, pz, zx, zy, zz = self._frame()
+        pos.append((px, py, pz))
         if len(pos) > 3:
             del pos[0]
         if len(pos) < 3:

@@ -131,6 +131,22 @@ def _run(
     )
 
 
+def _rig_time(log: Path) -> float:
+    """The rig time of the last tick a running run's log holds (0 before its first tick)."""
+    try:
+        lines = log.read_text().splitlines()
+    except FileNotFoundError:
+        return 0.0
+    for line in reversed(lines):
+        try:
+            row = json.loads(line)
+        except json.JSONDecodeError:
+            continue  # the line being written
+        if row.get("type") == "tick":
+            return float(row["t"])
+    return 0.0
+
+
 @pytest.mark.xfail(
     reason="open: since the localize tree's F/T threshold became 6 N, the scan through the "
     "emulated drivers misses the can (the same tree finds it in the simulation); see CHANGELOG",
@@ -187,12 +203,16 @@ def test_a_fault_mid_scan_stops_the_arm_and_exits_3(
     try:
         log = tmp_path / "run.jsonl"
         p = _run(emu.config, "clear_table", log)
-        # connected and sweeping: the arm moving (waited for, however long the start takes)
+        # Connected and sweeping: the run's own tick log past 5 s of rig time (the first
+        # descent) with the arm moving, waited for however long the start takes.
         deadline = time.monotonic() + 90.0
         moving = 0.0
-        while moving <= 0.01 and p.poll() is None and time.monotonic() < deadline:
+        while p.poll() is None and time.monotonic() < deadline:
             time.sleep(0.1)
-            moving = np.max(np.abs(json.loads(emu.say("state"))["qd"]))
+            if _rig_time(log) >= 5.0:
+                moving = np.max(np.abs(json.loads(emu.say("state"))["qd"]))
+                if moving > 0.01:
+                    break
         assert p.poll() is None, p.communicate()
         assert moving > 0.01  # the arm was moving when the fault came
         emu.say(fault)
