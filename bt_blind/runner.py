@@ -281,6 +281,9 @@ class Runner:
                     if self.root.status in (Status.SUCCESS, Status.FAILURE):
                         status = self.root.status.name
                         break
+                check = getattr(self.rig, "check", None)
+                if check is not None:
+                    check()  # a device fault that ended the tree is a fault, not its outcome
             except KeyboardInterrupt:
                 status = "INTERRUPTED"
                 self.request_stop("interrupted (Ctrl-C)")

@@ -203,16 +203,7 @@ class RealRig:
                 poll = getattr(part, "poll", None)
                 if poll is not None:
                     poll()
-            for part, what in (
-                (self.raw_arm, "arm"),
-                (self.skin, "skin"),
-                (self.gripper, "gripper"),
-            ):
-                health = getattr(part, "health", None)
-                problem = health() if health is not None else None
-                if problem is not None:
-                    problem = f"{what}: {problem}"
-                    break
+            problem = self._device_problem()
             if problem is None:
                 self.raw_arm.kick()  # the robot-side RTDE watchdog
                 self.arm.poll()  # the force guard
@@ -230,6 +221,34 @@ class RealRig:
             self._deadline = now
         self._deadline += dt
         self.clock.sleep_until(self._deadline)
+
+    def _device_problem(self) -> str | None:
+        """The first device that reports a problem, as ``"device: problem"``; None if none."""
+        for part, what in ((self.raw_arm, "arm"), (self.skin, "skin"), (self.gripper, "gripper")):
+            health = getattr(part, "health", None)
+            problem = health() if health is not None else None
+            if problem is not None:
+                return f"{what}: {problem}"
+        return None
+
+    def check(self) -> None:
+        """Raise the rig's fault now (after stopping the arm) if a device reports one.
+
+        The runner asks when a tree has ended: a protective stop between two cycles
+        makes the next command fail at once, and the tree may fail on that before the
+        next ``advance`` would see the stop. The run then ends as the fault it is
+        (exit 3), not as a tree failure.
+        """
+        with self._lock:
+            pending = self._fault
+        if pending is not None:
+            self._trip(pending)
+        try:
+            problem = self._device_problem()
+        except RigFault as exc:
+            problem = str(exc)
+        if problem is not None:
+            self._trip(problem)
 
     def _trip(self, message: str) -> None:
         """Stop everything, remember the fault, raise it."""

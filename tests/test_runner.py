@@ -157,6 +157,33 @@ def test_rig_fault_stops_first_then_raises_hardware_error():
     assert rec.events[-1].kind == "fault"
 
 
+class FaultSeenLate(NullRig):
+    """Its device fault shows only when asked (``check``), as a real rig's protective
+    stop between two cycles does: the tree fails on it first."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.log: list[str] = []
+
+    def check(self) -> None:
+        self.log.append("check")
+        raise RigFault("arm: the robot is in a protective stop (the arm was stopped)")
+
+    def safe_stop(self) -> None:
+        self.log.append("safe_stop")
+        super().safe_stop()
+
+
+def test_a_device_fault_that_ended_the_tree_is_reported_as_the_fault():
+    rig = FaultSeenLate()
+    rec = Recorder()
+    with pytest.raises(HardwareError, match="protective stop") as ei:
+        Runner(tree("root: {behaviour: Fail}\n"), rig, observers=[rec]).run()
+    assert ei.value.exit_code == 3
+    assert rig.log[:2] == ["check", "safe_stop"]
+    assert rec.result is not None and rec.result.status == "FAULT"
+
+
 def test_a_behaviour_needing_hardware_is_refused_at_setup(null_rig):
     class NeedsArm(BlindBehaviour):
         NAME = "NeedsArm"

@@ -211,6 +211,43 @@ def test_protective_stop_stops_the_arm_then_faults(rig_env: dict) -> None:
     assert "protective stop" in rig.info()["faults"][0]
 
 
+def test_a_protective_stop_that_fails_the_tree_ends_the_run_as_a_fault(rig_env: dict) -> None:
+    """The stop comes between two cycles: the tree's next move is refused at once and the
+    tree fails before an ``advance`` sees the stop. The run still ends as the fault."""
+    from py_trees.common import Status
+
+    from bt_blind.behaviour import BlindBehaviour
+    from bt_blind.errors import HardwareError
+    from bt_blind.loader import load_tree_text
+    from bt_blind.registry import Registry
+    from bt_blind.runner import Runner
+
+    class MoveOnce(BlindBehaviour):
+        """Send one joint move and judge it in the same tick (fails on a refused move)."""
+
+        NAME = "MoveOnce"
+        NEEDS = ("arm",)
+
+        def update(self) -> Status:
+            arm = self.rig.arm
+            arm.move_joints(arm.joint_positions(), 0.1, 0.5)
+            return Status.FAILURE if arm.motion().error else Status.SUCCESS
+
+    rig, robot = rig_env["rig"], rig_env["robot"]
+    cycle = rig.advance
+
+    def advance(dt: float) -> None:
+        cycle(dt)
+        robot.protective_stop()  # after this cycle's checks, before the tick
+
+    rig.advance = advance
+    tree = load_tree_text("root: {behaviour: MoveOnce}\n", registry=Registry([MoveOnce]))
+    with pytest.raises(HardwareError, match="arm: the robot is in a protective stop") as ei:
+        Runner(tree, rig, max_time=5.0).run()
+    assert ei.value.exit_code == 3
+    assert names(robot)[-1] in ("stopL", "stopJ")
+
+
 def test_lost_connection_reconnects_only_to_stop_then_faults(rig_env: dict) -> None:
     rig, robot = rig_env["rig"], rig_env["robot"]
     p = rig.arm.tcp_pose()
