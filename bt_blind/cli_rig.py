@@ -11,14 +11,23 @@ Nothing moves. For each part, with bounded timeouts:
   only (no control script is uploaded) and reads the TCP pose, joint angles,
   the wrist wrench, the safety mode and the protective-stop flag.
 
+Each part is also checked for readiness, every miss named under ``problems``:
+the robot in RUNNING mode, safety mode NORMAL, neither protective- nor
+emergency-stopped, the speed slider at 100 %, in remote control (the dashboard
+server) and on PolyScope 5.10 or newer (the inverse-kinematics query the arm
+adapter relies on); the gripper's safety bits clear; the skin's ``sender`` set
+and its fault flag clear.
+
 A part that fails does not stop the others. Exit code 0 when every checked
-part answered, 3 when one did not, 2 for a bad config (``path:line:col``).
+part answered and is ready, 3 when one did not answer or is not ready, 2 for a
+bad config (``path:line:col``).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 import time
 from typing import Any, TextIO
@@ -36,7 +45,7 @@ def register(subparsers: Any) -> None:
     """Add the ``check-rig`` subcommand."""
     p = subparsers.add_parser(
         "check-rig",
-        help="connect to the real rig's devices and print live readings (no motion)",
+        help="connect to the real rig's devices, print live readings, check each is ready (no motion)",
         description=__doc__.split("\n\n")[1] if __doc__ else None,
     )
     p.add_argument(
@@ -101,7 +110,10 @@ def check_rig(
         t0 = time.monotonic()
         try:
             data = checks[part](config, duration=duration, timeout=timeout)
-            entry = {"ok": True, **data}
+            problems = data.pop("problems", [])
+            entry = {"ok": not problems, **data, "problems": problems}
+            if problems:
+                entry["error"] = "not ready: " + "; ".join(problems)
         except RigFault as exc:
             entry = {"ok": False, "error": str(exc)}
         except Exception as exc:  # a driver bug must not hide the other parts
@@ -142,7 +154,15 @@ def _check_skin(config: Any, *, duration: float, timeout: float | None) -> dict:
     last = frames[-1]
     span = frames[-1].received - frames[0].received
     rate = (len(frames) - 1) / span if span > 0 else None
+    problems = []
+    if stats["sender"] is None:
+        problems.append(
+            "skin.sender is not set: datagrams from any host would be taken for the skin's"
+        )
+    if last.flags & 1:
+        problems.append("the skin controller's fault flag is set")
     return {
+        "problems": problems,
         "address": stats["address"],
         "frames": len(frames),
         "rate_hz": round(rate, 1) if rate is not None else None,
@@ -176,7 +196,9 @@ def _check_gripper(config: Any, *, duration: float, timeout: float | None) -> di
         s = g.poll()
     finally:
         g.close()
+    safety = s.safety_message()
     return {
+        "problems": [f"safety bits set: {safety}"] if safety else [],
         "address": g.where,
         "width_m": round(s.width_with_offset if gc.use_fingertip_offset else s.width, 4),
         "fingertip_offset_m": round(s.fingertip_offset, 4),
@@ -209,10 +231,81 @@ def _check_robot(config: Any, *, duration: float, timeout: float | None) -> dict
             "robot_mode": int(receive.getRobotMode()),
             "protective_stop": bool(receive.isProtectiveStopped()),
             "emergency_stop": bool(receive.isEmergencyStopped()),
+            "speed_slider": round(float(receive.getTargetSpeedFraction()), 3),
         }
     finally:
         receive.disconnect()
+    data.update(_dashboard(rc.ip, t))
+    data["problems"] = robot_problems(data)
     return data
+
+
+#: UR's robot and safety modes (the RTDE guide's numbers) that check-rig names.
+_ROBOT_MODES = {-1: "NO_CONTROLLER", 0: "DISCONNECTED", 1: "CONFIRM_SAFETY", 2: "BOOTING",
+                3: "POWER_OFF", 4: "POWER_ON", 5: "IDLE", 6: "BACKDRIVE", 7: "RUNNING"}  # fmt: skip
+_SAFETY_MODES = {1: "NORMAL", 2: "REDUCED", 3: "PROTECTIVE_STOP", 4: "RECOVERY",
+                 5: "SAFEGUARD_STOP", 6: "SYSTEM_EMERGENCY_STOP", 7: "ROBOT_EMERGENCY_STOP",
+                 8: "VIOLATION", 9: "FAULT"}  # fmt: skip
+#: The oldest PolyScope whose control script answers getInverseKinematicsHasSolution.
+MIN_POLYSCOPE = (5, 10)
+
+
+def _dashboard(ip: str, timeout: float) -> dict:
+    """Remote control and the PolyScope version, from the dashboard server (bounded)."""
+    import dashboard_client
+
+    d = dashboard_client.DashboardClient(ip)
+    try:
+        d.connect(int(max(timeout, 0.1) * 1000))
+    except RuntimeError as exc:
+        return {"dashboard_error": f"dashboard server at {ip}:29999: {exc}"}
+    try:
+        return {
+            "remote_control": bool(d.isInRemoteControl()),
+            "polyscope": str(d.polyscopeVersion()).strip(),
+        }
+    except RuntimeError as exc:
+        return {"dashboard_error": f"dashboard server at {ip}:29999: {exc}"}
+    finally:
+        d.disconnect()
+
+
+def robot_problems(data: dict) -> list[str]:
+    """What keeps the robot of a check-rig reading from running a tree, each named."""
+    out = []
+    mode = data.get("robot_mode")
+    if mode != 7:
+        out.append(
+            f"robot mode {_ROBOT_MODES.get(mode, mode)}, not RUNNING "
+            "(power on and release the brakes on the teach pendant)"
+        )
+    safety = data.get("safety_mode")
+    if safety != 1:
+        out.append(f"safety mode {_SAFETY_MODES.get(safety, safety)}, not NORMAL")
+    if data.get("protective_stop"):
+        out.append("in a protective stop (find its cause, then unlock it on the teach pendant)")
+    if data.get("emergency_stop"):
+        out.append("emergency-stopped (release the emergency stop, then power on)")
+    slider = data.get("speed_slider")
+    if slider is not None and slider < 0.999:
+        out.append(
+            f"the speed slider is at {100 * slider:.0f} %, not 100 % "
+            "(the envelope's speeds and the trees' timeouts assume it)"
+        )
+    if "dashboard_error" in data:
+        out.append(data["dashboard_error"])
+    else:
+        if not data.get("remote_control"):
+            out.append("remote control is off (switch the teach pendant to remote control)")
+        version = re.search(r"(\d+)\.(\d+)", data.get("polyscope", ""))
+        if version is None:
+            out.append(f"unknown PolyScope version {data.get('polyscope')!r}")
+        elif (int(version[1]), int(version[2])) < MIN_POLYSCOPE:
+            out.append(
+                f"PolyScope {version[1]}.{version[2]}: the arm adapter's reachability query "
+                "(getInverseKinematicsHasSolution) needs 5.10 or newer"
+            )
+    return out
 
 
 def print_report(report: dict, out: TextIO) -> None:
@@ -221,15 +314,17 @@ def print_report(report: dict, out: TextIO) -> None:
     for part, e in report["parts"].items():
         status = "OK  " if e["ok"] else "FAIL"
         print(f"  [{status}] {part} ({e['seconds']:.2f} s)", file=out)
-        if not e["ok"]:
-            print(f"         {e['error']}", file=out)
+        if not e["ok"] and not e.get("problems"):
+            print(f"         {e['error']}", file=out)  # it did not answer
             continue
+        for problem in e.get("problems", []):
+            print(f"         not ready: {problem}", file=out)
         for k, v in e.items():
-            if k in ("ok", "seconds", "pads"):
+            if k in ("ok", "seconds", "pads", "problems", "error"):
                 continue
             print(f"         {k}: {v}", file=out)
         for name, pad in e.get("pads", {}).items():
             mark = "  CONTACT" if pad["contact"] else ""
             print(f"         pad {name:<20} {pad['pressure']:>9.4f}{mark}", file=out)
-    verdict = "every part answered" if report["ok"] else "some parts did not answer"
+    verdict = "every part answered and is ready" if report["ok"] else "some parts are not ready"
     print(f"  -> {verdict}", file=out, flush=True)

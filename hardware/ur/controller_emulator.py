@@ -125,6 +125,8 @@ class ControllerState:
     robot_mode: int = RobotMode.RUNNING
     safety_mode: int = SafetyMode.NORMAL
     remote_control: bool = True
+    #: The teach pendant's speed slider (``target_speed_fraction``), 0..1.
+    speed_fraction: float = 1.0
     program_running: bool = False
     q: tuple[float, ...] = (0.0,) * 6
     qd: tuple[float, ...] = (0.0,) * 6
@@ -173,8 +175,8 @@ class ControllerState:
             "robot_status_bits": (1 if self.robot_mode == RobotMode.RUNNING else 0)
             | (2 if self.program_running else 0),
             "safety_status_bits": SafetyMode.BITS.get(self.safety_mode, 0),
-            "speed_scaling": 1.0,
-            "target_speed_fraction": 1.0,
+            "speed_scaling": self.speed_fraction,
+            "target_speed_fraction": self.speed_fraction,
             "actual_main_voltage": 48.0,
             "actual_robot_voltage": 48.0,
             "payload": 1.25,
@@ -316,6 +318,12 @@ class ControllerEmulator:
             if word == "remote":
                 st.remote_control = bool(rest) and rest[0] == "on"
                 return f"remote control {'on' if st.remote_control else 'off'}"
+            if word == "speed" and len(rest) == 1:
+                fraction = float(rest[0])
+                if not 0.0 <= fraction <= 1.0:
+                    raise ValueError(f"speed slider fraction must be in [0, 1] (got {fraction})")
+                st.speed_fraction = fraction
+                return f"speed slider at {100 * fraction:g} %"
         raise ValueError(f"unknown fault command {command!r}")
 
     def safety_stop(self, mode: int, why: str) -> None:

@@ -187,6 +187,35 @@ def test_a_tree_runs_end_to_end_through_the_drivers(tmp_path: Path) -> None:
     assert np.hypot(*np.subtract(found[-1]["center"][:2], can["xy"])) < 0.03
 
 
+def test_check_rig_names_why_a_robot_that_answers_cannot_run(tmp_path: Path) -> None:
+    """Protective stop, emergency stop, remote control off, the speed slider below 100 %:
+    each one a named miss and exit 3, though every device answers; 0 once released."""
+    emu = _RigEmulator(tmp_path)
+    try:
+        rc, report = _check_rig(emu.config, "--only", "robot")
+        assert rc == 0 and report["parts"]["robot"]["problems"] == [], report
+        robot = report["parts"]["robot"]
+        assert robot["remote_control"] is True and robot["polyscope"].startswith("5.11")
+        for fault, words in (
+            ("protective", "in a protective stop"),
+            ("estop", "emergency-stopped"),
+            ("remote off", "remote control is off"),
+            ("speed 0.5", "the speed slider is at 50 %"),
+        ):
+            assert emu.say(fault)
+            rc, report = _check_rig(emu.config, "--only", "robot")
+            part = report["parts"]["robot"]
+            assert rc == 3 and not report["ok"] and not part["ok"], (fault, report)
+            assert any(words in p for p in part["problems"]), (fault, part["problems"])
+            assert part["error"].startswith("not ready: ")
+            for undo in ("release", "remote on", "speed 1"):
+                emu.say(undo)
+        rc, report = _check_rig(emu.config, "--only", "robot")
+        assert rc == 0, report
+    finally:
+        emu.close()
+
+
 @pytest.mark.parametrize(
     ("fault", "device", "words"),
     [
