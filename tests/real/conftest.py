@@ -68,6 +68,7 @@ def loopback_config(tmp_path: Path, config_text: str) -> Callable[..., Path]:
             .replace("host: 0.0.0.0", "host: 127.0.0.1")
             .replace("port: 50100", f"port: {skin_port}")
             .replace("connect_timeout: 3.0", "connect_timeout: 1.0")
+            .replace("  # sender: 192.168.1.20", "  sender: 127.0.0.1     ")  # ready skin
         )
         p = tmp_path / "rig.yaml"
         p.write_text(text + textwrap.dedent(extra))
