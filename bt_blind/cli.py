@@ -507,9 +507,36 @@ def _take_sigint() -> None:
         signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM or SIGHUP: stop as on Ctrl-C (the arm is stopped, the run ends, exit 130)."""
+
+
+def _take_termination() -> None:
+    """SIGTERM and SIGHUP interrupt the run as Ctrl-C does, so the arm is stopped first.
+
+    Python's default for both ends the process at once, with the arm still moving
+    until the controller's own watchdog stops it. The first signal interrupts; one
+    more during the stop that follows is ignored, so the stop is not cut short.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        return
+    taken: list[int] = []
+
+    def interrupt(signum: int, _frame: object) -> None:
+        if taken:
+            return
+        taken.append(signum)
+        raise Terminated(f"terminated ({signal.Signals(signum).name})")
+
+    for sig in (signal.SIGTERM, getattr(signal, "SIGHUP", None)):
+        if sig is not None:
+            signal.signal(sig, interrupt)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the exit code (the console script exits with it)."""
     _take_sigint()
+    _take_termination()
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
@@ -520,8 +547,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BtBlindError as e:
         _print_errors(e, sys.stderr)
         return e.exit_code
-    except KeyboardInterrupt:
-        print("bt-blind: interrupted", file=sys.stderr)
+    except KeyboardInterrupt as e:
+        print(f"bt-blind: {e or 'interrupted'}", file=sys.stderr)
         return 130
     except BrokenPipeError:
         return 0

@@ -284,9 +284,9 @@ class Runner:
                 check = getattr(self.rig, "check", None)
                 if check is not None:
                     check()  # a device fault that ended the tree is a fault, not its outcome
-            except KeyboardInterrupt:
+            except KeyboardInterrupt as e:
                 status = "INTERRUPTED"
-                self.request_stop("interrupted (Ctrl-C)")
+                self.request_stop(str(e) or "interrupted (Ctrl-C)")
         except RigFault as e:
             self._safe_stop()
             message = str(e) or type(e).__name__

@@ -53,6 +53,22 @@ def envelope_for(config: RigConfig) -> Envelope:
     )
 
 
+def bounded(fn: Callable[[], Any], seconds: float) -> bool:
+    """Call ``fn`` in a daemon thread and wait at most ``seconds`` for it; True if it
+    returned (whatever it returned or raised), False if it was still running."""
+    thread = threading.Thread(target=_quietly, args=(fn,), name="real-rig-bounded", daemon=True)
+    thread.start()
+    thread.join(seconds)
+    return not thread.is_alive()
+
+
+def _quietly(fn: Callable[[], Any]) -> None:
+    try:
+        fn()
+    except Exception:  # noqa: BLE001 - on the way out; the caller only needs the bound
+        pass
+
+
 class RealRig:
     """The UR10e, RG6 and AIRSKIN as one :class:`~hardware.interfaces.Rig`, on a :class:`WallClock`.
 
@@ -154,6 +170,10 @@ class RealRig:
             )
 
             def disconnect() -> None:
+                # End the control program first: otherwise every run, a clean one too,
+                # ends on the controller as an RTDE watchdog stop. Bounded: a dead link
+                # must not hold the process.
+                bounded(control.stopScript, 2.0)
                 control.disconnect()
                 receive.disconnect()
 

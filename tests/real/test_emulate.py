@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import os
 import random
+import signal
 import subprocess
 import sys
 import time
@@ -61,7 +62,17 @@ class _RigEmulator:
                 cwd=ROOT,
             )
         self.ready = self.proc.stdout.readline()
+        self.stderr = err
         assert self.ready.startswith("ready:"), (self.ready, err.read_text()[-2000:])
+
+    def program_stops(self) -> list[str]:
+        """Why the controller stopped each control program so far (its log, in order)."""
+        marker = "controller: program stopped: "
+        return [
+            line.split(marker, 1)[1]
+            for line in self.stderr.read_text().splitlines()
+            if marker in line
+        ]
 
     def say(self, command: str) -> str:
         self.proc.stdin.write(command + "\n")
@@ -212,6 +223,43 @@ def test_check_rig_names_why_a_robot_that_answers_cannot_run(tmp_path: Path) -> 
                 emu.say(undo)
         rc, report = _check_rig(emu.config, "--only", "robot")
         assert rc == 0, report
+    finally:
+        emu.close()
+
+
+def test_a_clean_run_ends_the_control_script_and_sigterm_stops_the_arm(tmp_path: Path) -> None:
+    """A run that ends well ends its control program (no watchdog stop on the controller);
+    SIGTERM mid-motion stops the arm through the host and ends the run (exit 130)."""
+    emu = _RigEmulator(tmp_path)
+    try:
+        p = _run(emu.config, "examples/hello", tmp_path / "hello.jsonl", "--set", "pause=1")
+        out, err = p.communicate(timeout=60)
+        assert p.returncode == 0, (out, err)
+        assert emu.program_stops() == ["Received stop script!"], emu.stderr.read_text()[-2000:]
+
+        log = tmp_path / "run.jsonl"
+        p = _run(emu.config, "clear_table", log)
+        deadline = time.monotonic() + 90.0
+        moving = 0.0
+        while p.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.1)
+            if _rig_time(log) >= 5.0:
+                moving = np.max(np.abs(json.loads(emu.say("state"))["qd"]))
+                if moving > 0.01:
+                    break
+        assert p.poll() is None and moving > 0.01, p.communicate()
+        p.send_signal(signal.SIGTERM)
+        out, err = p.communicate(timeout=30)
+        assert p.returncode == 130, (out, err)
+        assert "INTERRUPTED: terminated (SIGTERM)" in out and "Traceback" not in err, (out, err)
+        stops = emu.program_stops()
+        assert stops == ["Received stop script!"] * 2, stops  # never the RTDE watchdog
+        deadline = time.monotonic() + 20.0
+        while time.monotonic() < deadline:
+            if np.max(np.abs(json.loads(emu.say("state"))["qd"])) < 0.01:
+                break
+            time.sleep(0.05)
+        assert np.max(np.abs(json.loads(emu.say("state"))["qd"])) < 0.01
     finally:
         emu.close()
 
