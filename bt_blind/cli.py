@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import os
 import signal
 import sys
 import threading
@@ -554,5 +555,26 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
 
 
+def entry() -> None:
+    """The ``bt-blind`` command: :func:`main`, then exit with its code.
+
+    After a run that opened the real robot's drivers the process ends with
+    ``os._exit`` once everything is printed and flushed: ur_rtde's threads may
+    crash the interpreter's shutdown after a broken link, and the exit code that
+    scripts read must stay the documented one.
+    """
+    code = main()
+    from hardware.real_rig import ur_opened
+
+    if ur_opened():
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (OSError, ValueError):
+                pass
+        os._exit(code)
+    sys.exit(code)
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    entry()

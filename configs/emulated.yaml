@@ -17,6 +17,8 @@ robot:
   watchdog_hz: 4                # robot-side RTDE watchdog: the controller stops the program if not kicked
   #                             # this often (250 ms: above the longest control cycle of a clear_table
   #                             # run through the emulator, 0.18 s, and below the host watchdog's 0.5 s)
+  state_timeout: 0.5            # s without a new RTDE state before the arm is stopped (0.1 on the
+  #                             # robot; the emulator is not real-time on a busy host)
 
 gripper:
   ip: 127.0.0.42                # the emulated Compute Box

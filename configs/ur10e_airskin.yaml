@@ -19,6 +19,7 @@ robot:
   watchdog_hz: 4                # robot-side RTDE watchdog: the controller stops the program if not kicked
   #                             # this often (250 ms: above the longest control cycle of a clear_table
   #                             # run through the emulator, 0.18 s, and below the host watchdog's 0.5 s)
+  state_timeout: 0.1            # s without a new RTDE state (500 Hz) before the arm is stopped
 
 gripper:
   ip: 192.168.1.1               # OnRobot Compute Box

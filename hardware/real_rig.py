@@ -53,6 +53,21 @@ def envelope_for(config: RigConfig) -> Envelope:
     )
 
 
+#: Set once this process has opened ur_rtde's interfaces to a controller (see :func:`ur_opened`).
+_UR_OPENED: list[bool] = []
+
+
+def ur_opened() -> bool:
+    """Whether this process opened ur_rtde's interfaces to a controller.
+
+    ur_rtde's threads can take the process down as it ends after the link broke
+    (a reconnect under way when the interpreter shuts down: SIGSEGV or SIGABRT,
+    seen through the emulator's ``silent``), which would replace the run's exit
+    code. The command line then ends with ``os._exit`` once it has reported.
+    """
+    return bool(_UR_OPENED)
+
+
 def bounded(fn: Callable[[], Any], seconds: float) -> bool:
     """Call ``fn`` in a daemon thread and wait at most ``seconds`` for it; True if it
     returned (whatever it returned or raised), False if it was still running."""
@@ -168,6 +183,7 @@ class RealRig:
             control, receive = connect_ur(
                 rc.ip, frequency=rc.rtde_frequency, timeout=rc.connect_timeout
             )
+            _UR_OPENED.append(True)
 
             def disconnect() -> None:
                 # End the control program first: otherwise every run, a clean one too,
@@ -185,6 +201,7 @@ class RealRig:
                 tcp_offset=rc.tcp_offset,
                 payload=rc.payload,
                 watchdog_hz=rc.watchdog_hz,
+                state_timeout=rc.state_timeout,
             )
             ft = URForceTorque(receive, arm.control)  # the arm's lock on the control interface
             skin = AirskinSkin(

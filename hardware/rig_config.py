@@ -53,6 +53,8 @@ class RobotConfig:
     payload: float | None = None
     watchdog_hz: float = 4.0
     home_speed: float = 0.5
+    #: Seconds without a new RTDE state before the rig stops (the stream runs at 500 Hz).
+    state_timeout: float = 0.1
 
 
 @dataclass(frozen=True)
@@ -202,6 +204,7 @@ def _robot(r: ConfigReader, node: yaml.Node | None) -> RobotConfig | None:
         "payload",
         "watchdog_hz",
         "home_speed",
+        "state_timeout",
     )
     m = r.mapping(node, "robot", keys, required=("ip",))
     if m is None:
@@ -215,6 +218,7 @@ def _robot(r: ConfigReader, node: yaml.Node | None) -> RobotConfig | None:
         payload=r.number(m, "payload", "robot", None, lo=0.0, hi=12.5),
         watchdog_hz=r.number(m, "watchdog_hz", "robot", 4.0, lo=1.0, hi=500.0),
         home_speed=r.number(m, "home_speed", "robot", 0.5, positive=True),
+        state_timeout=r.number(m, "state_timeout", "robot", 0.1, lo=0.01, hi=5.0),
     )
     return cfg if ip else None
 

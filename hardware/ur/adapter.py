@@ -204,6 +204,9 @@ class URArm:
     any joint, joint moves) from its target failed. The joint tolerance covers
     the emulated robot too: the simulated arm's elbow sags up to 2e-3 rad when
     the arm is stretched out, where a UR10e settles within about 1e-4 rad.
+    ``state_timeout`` (s): :meth:`health` reports the robot's state stale when its
+    RTDE timestamp has not advanced for longer (a controller that froze with the
+    link open; the force guard and the skin footprints would read a frozen pose).
     """
 
     def __init__(
@@ -218,8 +221,12 @@ class URArm:
         position_tolerance: float = 0.002,
         joint_tolerance: float = 0.003,
         start_timeout: float = 1.0,
+        state_timeout: float | None = None,
     ) -> None:
         self.control = serialized(control)
+        self.state_timeout = state_timeout
+        self._stamp: float | None = None  # the RTDE timestamp last seen advancing
+        self._stamp_at = 0.0  # when (this clock)
         self.receive = receive
         self.clock = clock or WallClock()
         self.tcp_offset = list(tcp_offset) if tcp_offset is not None else None
@@ -272,10 +279,29 @@ class URArm:
             mode = int(self.receive.getSafetyMode())
             if mode not in (1, 2):
                 return f"the robot's safety mode is '{_SAFETY_MODES.get(mode, mode)}'"
+            stale = self._stale()
+            if stale is not None:
+                return stale
             if not self.control.isProgramRunning():
                 return "the ur_rtde control script is not running on the controller"
         except RuntimeError as exc:
             return f"reading the robot's state failed: {exc}"
+        return None
+
+    def _stale(self) -> str | None:
+        """Why the robot's state is stale (its timestamp stopped advancing), or None."""
+        if self.state_timeout is None:
+            return None
+        stamp, now = float(self.receive.getTimestamp()), self.clock.now()
+        if stamp != self._stamp:
+            self._stamp, self._stamp_at = stamp, now
+            return None
+        since = now - self._stamp_at
+        if since > self.state_timeout:
+            return (
+                f"the robot's state is stale: its RTDE timestamp has not advanced for "
+                f"{since:.2f} s (limit {self.state_timeout:.2f} s; the controller froze?)"
+            )
         return None
 
     def kick(self) -> None:

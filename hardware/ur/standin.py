@@ -45,6 +45,9 @@ class StandInRobot:
         self.q = np.asarray(q0, dtype=float)
         self.tool = np.eye(4)
         self.connected = True
+        #: False once a test froze the state stream (the timestamp stops advancing).
+        self.streaming = True
+        self._frozen_stamp = 0.0
         self.program_running = True
         self.protective_stopped = False
         self.emergency_stopped = False
@@ -65,6 +68,11 @@ class StandInRobot:
         """The controller enters a protective stop: motion halts, the flag is set."""
         self._halt()
         self.protective_stopped = True
+
+    def freeze(self) -> None:
+        """The controller goes quiet but the link stays open: the state stops updating."""
+        self._frozen_stamp = self.time_fn()
+        self.streaming = False
 
     def drop_connection(self) -> None:
         """The network goes away: both interfaces report disconnected, commands raise."""
@@ -309,6 +317,10 @@ class StandInReceive:
         """The joint angles."""
         self._r.update()
         return [float(v) for v in self._r.q]
+
+    def getTimestamp(self) -> float:
+        """The controller's time of the latest state (s); it stops while frozen."""
+        return self._r.time_fn() if self._r.streaming else self._r._frozen_stamp
 
     def getSafetyMode(self) -> int:
         """1 normal, 3 protective stop, 7 robot emergency stop."""

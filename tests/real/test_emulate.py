@@ -268,6 +268,7 @@ def test_a_clean_run_ends_the_control_script_and_sigterm_stops_the_arm(tmp_path:
     ("fault", "device", "words"),
     [
         ("protective", "arm", "protective stop"),
+        ("silent 5", "arm", "state is stale"),
         ("script stop", "arm", "control script"),
         ("skin stop", "skin", "skin stream stopped"),
         ("gripper delay 1.5", "gripper at", "No response"),

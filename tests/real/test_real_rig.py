@@ -102,6 +102,7 @@ def rig_env(rg_server: RGSimServer, loopback_config) -> Iterator[dict]:
         clock=clock,
         tcp_offset=config.robot.tcp_offset,
         watchdog_hz=10,
+        state_timeout=config.robot.state_timeout,
     )
     ft = URForceTorque(robot.receive, robot.control)
     gripper = RGGripper("127.0.0.1", rg_server.port, clock=clock, timeout=1.0)
@@ -246,6 +247,22 @@ def test_a_protective_stop_that_fails_the_tree_ends_the_run_as_a_fault(rig_env: 
         Runner(tree, rig, max_time=5.0).run()
     assert ei.value.exit_code == 3
     assert names(robot)[-1] in ("stopL", "stopJ")
+
+
+def test_a_frozen_robot_state_stops_the_arm_then_faults(rig_env: dict) -> None:
+    """The link stays open but the controller says nothing new: the RTDE timestamp stops.
+    Past ``robot.state_timeout`` (on the rig's clock) the arm is stopped and the rig faults."""
+    rig, robot = rig_env["rig"], rig_env["robot"]
+    p = rig.arm.tcp_pose()
+    rig.arm.move_linear(p.with_position(p.xyz + [0.1, 0.0, 0.0]), 0.1, 1.0)
+    rig.advance(0.02)
+    robot.freeze()
+    rig.advance(0.02)  # the last state seen: not stale yet
+    limit = rig.config.robot.state_timeout
+    rig_env["clock"].skip(limit + 0.05)
+    with pytest.raises(RigFault, match=r"arm: the robot's state is stale: .* \(limit 0\.10 s"):
+        rig.advance(0.02)
+    assert names(robot)[-1] == "stopL"
 
 
 def test_lost_connection_reconnects_only_to_stop_then_faults(rig_env: dict) -> None:
