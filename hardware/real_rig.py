@@ -184,14 +184,22 @@ class RealRig:
                 rc.ip, frequency=rc.rtde_frequency, timeout=rc.connect_timeout
             )
             _UR_OPENED.append(True)
+            arm: URArm | None = None
 
             def disconnect() -> None:
                 # End the control program first: otherwise every run, a clean one too,
-                # ends on the controller as an RTDE watchdog stop. Bounded: a dead link
-                # must not hold the process.
-                bounded(control.stopScript, 2.0)
-                control.disconnect()
-                receive.disconnect()
+                # ends on the controller as an RTDE watchdog stop. Every call bounded
+                # (through the arm's serialized interface): a mute link must not hold
+                # the process, and one that stopped answering is not asked again.
+                if arm is None:  # the arm was never made: the raw interface, bounded
+                    bounded(control.disconnect, 2.0)
+                elif arm.control.dead is None:
+                    try:
+                        arm.control.stopScript()
+                        arm.control.disconnect()
+                    except RuntimeError:
+                        pass
+                bounded(receive.disconnect, 0.5)
 
             opened.append(disconnect)
             arm = URArm(
@@ -304,7 +312,8 @@ class RealRig:
         except Exception:  # a lost link: reconnect only to send the stop
             try:
                 if (
-                    getattr(self.raw_arm, "reconnect", None) is not None
+                    getattr(self.raw_arm, "link_dead", None) is None  # not to a mute one
+                    and getattr(self.raw_arm, "reconnect", None) is not None
                     and self.raw_arm.reconnect()
                 ):
                     self.raw_arm.stop(decel)

@@ -118,6 +118,9 @@ class RGGripper:
         self.busy_grace = busy_grace
         self.max_age = max_age
         self.status: RGStatus | None = None
+        #: Why the Compute Box stopped answering (a request that failed), or None: every
+        #: later request fails at once instead of waiting out ``timeout`` again.
+        self.dead: str | None = None
         self._t_status = -1e9
         self._pending: tuple[int, int, int] | None = None
         self._t_cmd = -1e9
@@ -161,12 +164,12 @@ class RGGripper:
         """One holding register (function 3, count 1)."""
         from pymodbus.exceptions import ModbusException
 
+        self._alive()
         try:
             rr = self.client.read_holding_registers(address, count=1, device_id=self.unit)
         except (ModbusException, OSError) as exc:
-            raise RigFault(
-                f"gripper at {self.where}: reading register {address} failed: {exc}"
-            ) from None
+            self.dead = f"gripper at {self.where}: reading register {address} failed: {exc}"
+            raise RigFault(self.dead) from None
         if rr.isError():
             raise RigFault(
                 f"gripper at {self.where}: the device refused the read of register {address}: {rr}"
@@ -179,16 +182,20 @@ class RGGripper:
 
         for i, value in enumerate(values):
             a = address + i
+            self._alive()
             try:
                 rr = self.client.write_register(a, int(value), device_id=self.unit)
             except (ModbusException, OSError) as exc:
-                raise RigFault(
-                    f"gripper at {self.where}: writing register {a} failed: {exc}"
-                ) from None
+                self.dead = f"gripper at {self.where}: writing register {a} failed: {exc}"
+                raise RigFault(self.dead) from None
             if rr.isError():
                 raise RigFault(
                     f"gripper at {self.where}: the device refused the write to register {a}: {rr}"
                 )
+
+    def _alive(self) -> None:
+        if self.dead is not None:
+            raise RigFault(f"not sent: {self.dead}")
 
     def _read_state(self) -> dict[int, int]:
         values = {

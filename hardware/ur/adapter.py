@@ -27,6 +27,7 @@ answers, so the RTDE handshake is first tried from Python with a timeout
 
 from __future__ import annotations
 
+import queue
 import socket
 import struct
 import threading
@@ -147,37 +148,71 @@ def connect_ur(ip: str, *, frequency: float = 500.0, timeout: float = 3.0) -> tu
 
 
 class Serialized:
-    """A ur_rtde interface whose calls take turns: one caller inside it at any time.
+    """A ur_rtde interface whose calls take turns, on one worker thread, each bounded in time.
 
-    ur_rtde's ``RTDEControlInterface`` is not thread-safe, and the real rig
-    calls it from two threads: the control loop, and the host watchdog that
-    stops a stalled loop's arm. Every method call on the wrapped interface holds
-    its lock, so a stop from the watchdog waits for the call in progress (at
-    most one short RTDE exchange) instead of interleaving with it. If that call
-    never returns, the robot-side RTDE watchdog stops the robot.
+    ur_rtde's ``RTDEControlInterface`` is not thread-safe, and the real rig calls it
+    from two threads: the control loop, and the host watchdog that stops a stalled
+    loop's arm. Every method call is queued to one worker thread, so calls never
+    interleave, and the caller waits at most :attr:`timeout` seconds for it
+    (:attr:`SLOW` for the calls that wait on the arm, such as a synchronous stop).
+    A call that does not return in time means the controller does not answer: the
+    interface is then :attr:`dead`, and every later call fails at once instead of
+    queueing behind the stuck one. So no call into ur_rtde holds the tick loop, a
+    stop or the process's end longer than its bound, whatever the link does.
     """
 
-    def __init__(self, inner: Any) -> None:
+    #: Calls allowed longer than :attr:`timeout` (seconds). A synchronous stop waits for
+    #: rest, within ``timeout`` too: 0.5 s from 1 rad/s at stopJ's 2 rad/s^2.
+    SLOW = {"stopScript": 2.0, "disconnect": 2.0, "reconnect": 5.0}
+
+    def __init__(self, inner: Any, timeout: float = 1.0) -> None:
         self._inner = inner
-        self._lock = threading.RLock()
+        self.timeout = float(timeout)
+        #: Why the interface stopped answering (a call that did not return), or None.
+        self.dead: str | None = None
+        self._jobs: queue.SimpleQueue = queue.SimpleQueue()
+        self._worker = threading.Thread(target=self._serve, name="ur-rtde-calls", daemon=True)
+        self._worker.start()
 
     @property
     def inner(self) -> Any:
         """The wrapped interface."""
         return self._inner
 
+    def _serve(self) -> None:
+        while True:
+            fn, args, kwargs, done, box = self._jobs.get()
+            try:
+                box.append((True, fn(*args, **kwargs)))
+            except BaseException as exc:  # noqa: BLE001 - handed back to the caller
+                box.append((False, exc))
+            done.set()
+
+    def call(self, name: str, fn: Any, *args: Any, **kwargs: Any) -> Any:
+        """Run ``fn(*args, **kwargs)`` on the worker; RuntimeError past its bound or when dead."""
+        if self.dead is not None:
+            raise RuntimeError(f"not sent: {self.dead}")
+        done, box = threading.Event(), []
+        self._jobs.put((fn, args, kwargs, done, box))
+        limit = self.SLOW.get(name, self.timeout)
+        if not done.wait(limit):
+            self.dead = f"{name} did not return within {limit:g} s (the controller does not answer)"
+            raise RuntimeError(self.dead)
+        ok, value = box[0]
+        if ok:
+            return value
+        raise value
+
     def __getattr__(self, name: str) -> Any:
         attr = getattr(self._inner, name)
         if not callable(attr):
             return attr
-        lock = self._lock
 
-        def locked(*args: Any, **kwargs: Any) -> Any:
-            with lock:
-                return attr(*args, **kwargs)
+        def bounded_call(*args: Any, **kwargs: Any) -> Any:
+            return self.call(name, attr, *args, **kwargs)
 
-        locked.__name__ = name
-        return locked
+        bounded_call.__name__ = name
+        return bounded_call
 
 
 def serialized(interface: Any) -> Serialized:
@@ -303,6 +338,11 @@ class URArm:
                 f"{since:.2f} s (limit {self.state_timeout:.2f} s; the controller froze?)"
             )
         return None
+
+    @property
+    def link_dead(self) -> str | None:
+        """Why the control interface stopped answering (a call past its bound), or None."""
+        return getattr(self.control, "dead", None)
 
     def kick(self) -> None:
         """Kick the robot-side watchdog (once per control cycle)."""

@@ -264,6 +264,36 @@ def test_a_clean_run_ends_the_control_script_and_sigterm_stops_the_arm(tmp_path:
         emu.close()
 
 
+@pytest.mark.parametrize("how", ["frozen", "killed"])
+def test_a_frozen_or_killed_controller_ends_the_run_with_exit_3(tmp_path: Path, how: str) -> None:
+    """The emulator (controller, Compute Box and skin in one process) stops mid-sweep:
+    SIGSTOP, a link that stays open and says nothing, or SIGKILL, connections reset.
+    The run stops, exits 3 and names the device it saw fail, in one line; no call
+    into the drivers holds it (measured: 3.0 s frozen, 2.1 s killed)."""
+    emu = _RigEmulator(tmp_path)
+    log = tmp_path / "run.jsonl"
+    p = _run(emu.config, "clear_table", log)
+    try:
+        deadline = time.monotonic() + 90.0
+        while _rig_time(log) < 5.0 and p.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert p.poll() is None, p.communicate()
+        emu.proc.send_signal(signal.SIGSTOP if how == "frozen" else signal.SIGKILL)
+        out, err = p.communicate(timeout=60)  # generous: the event, not its time
+        assert p.returncode == 3, (out, err)
+        lines = [line for line in err.strip().splitlines() if line.startswith("bt-blind")]
+        assert len(lines) == 1 and "rig fault: " in lines[0], err
+        assert any(d in lines[0] for d in ("gripper at", "arm:", "skin:")), lines[0]
+        assert "(the arm was stopped)" in lines[0] and "Traceback" not in err
+    finally:
+        if p.poll() is None:
+            p.kill()
+        if how == "frozen":
+            emu.proc.send_signal(signal.SIGCONT)
+        emu.proc.kill()
+        emu.proc.wait(10)
+
+
 @pytest.mark.parametrize(
     ("fault", "device", "words"),
     [
