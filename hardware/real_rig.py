@@ -210,6 +210,7 @@ class RealRig:
                 payload=rc.payload,
                 watchdog_hz=rc.watchdog_hz,
                 state_timeout=rc.state_timeout,
+                tcp_tolerance=rc.tcp_tolerance,
             )
             ft = URForceTorque(receive, arm.control)  # the arm's lock on the control interface
             skin = AirskinSkin(

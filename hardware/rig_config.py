@@ -55,6 +55,8 @@ class RobotConfig:
     home_speed: float = 0.5
     #: Seconds without a new RTDE state before the rig stops (the stream runs at 500 Hz).
     state_timeout: float = 0.1
+    #: Metres between the controller's TCP and the FK of its joints with tcp_offset, at most.
+    tcp_tolerance: float = 0.002
 
 
 @dataclass(frozen=True)
@@ -205,6 +207,7 @@ def _robot(r: ConfigReader, node: yaml.Node | None) -> RobotConfig | None:
         "watchdog_hz",
         "home_speed",
         "state_timeout",
+        "tcp_tolerance",
     )
     m = r.mapping(node, "robot", keys, required=("ip",))
     if m is None:
@@ -219,6 +222,7 @@ def _robot(r: ConfigReader, node: yaml.Node | None) -> RobotConfig | None:
         watchdog_hz=r.number(m, "watchdog_hz", "robot", 4.0, lo=1.0, hi=500.0),
         home_speed=r.number(m, "home_speed", "robot", 0.5, positive=True),
         state_timeout=r.number(m, "state_timeout", "robot", 0.1, lo=0.01, hi=5.0),
+        tcp_tolerance=r.number(m, "tcp_tolerance", "robot", 0.002, lo=0.0001, hi=0.05),
     )
     return cfg if ip else None
 

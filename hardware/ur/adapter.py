@@ -36,6 +36,7 @@ from typing import Any
 
 import numpy as np
 
+from hardware import kinematics as kin
 from hardware.clock import WallClock
 from hardware.interfaces import Clock, MotionState, Pose, RigFault, Wrench
 
@@ -242,6 +243,10 @@ class URArm:
     ``state_timeout`` (s): :meth:`health` reports the robot's state stale when its
     RTDE timestamp has not advanced for longer (a controller that froze with the
     link open; the force guard and the skin footprints would read a frozen pose).
+    ``tcp_tolerance`` (m): :meth:`health` reports a controller whose actual TCP is
+    farther than that from the forward kinematics of its actual joints with
+    ``tcp_offset``: a program that restarted with the installation's TCP would put
+    the flange where the fingertips were meant to be.
     """
 
     def __init__(
@@ -257,9 +262,11 @@ class URArm:
         joint_tolerance: float = 0.003,
         start_timeout: float = 1.0,
         state_timeout: float | None = None,
+        tcp_tolerance: float | None = None,
     ) -> None:
         self.control = serialized(control)
         self.state_timeout = state_timeout
+        self.tcp_tolerance = tcp_tolerance
         self._stamp: float | None = None  # the RTDE timestamp last seen advancing
         self._stamp_at = 0.0  # when (this clock)
         self.receive = receive
@@ -314,7 +321,7 @@ class URArm:
             mode = int(self.receive.getSafetyMode())
             if mode not in (1, 2):
                 return f"the robot's safety mode is '{_SAFETY_MODES.get(mode, mode)}'"
-            stale = self._stale()
+            stale = self._stale() or self._tcp_mismatch()
             if stale is not None:
                 return stale
             if not self.control.isProgramRunning():
@@ -336,6 +343,25 @@ class URArm:
             return (
                 f"the robot's state is stale: its RTDE timestamp has not advanced for "
                 f"{since:.2f} s (limit {self.state_timeout:.2f} s; the controller froze?)"
+            )
+        return None
+
+    def _tcp_mismatch(self) -> str | None:
+        """Why the controller's TCP is not the config's (FK against its actual TCP), or None."""
+        if self.tcp_tolerance is None or self.tcp_offset is None:
+            return None
+        q = self.receive.getActualQ()
+        got = np.asarray(self.receive.getActualTCPPose()[:3], dtype=float)
+        if list(self.receive.getActualQ()) != list(q):
+            return None  # a new state came between the reads: judge the next cycle's
+        tool = Pose.from_ur(self.tcp_offset)
+        want = kin.fk(np.asarray(q, dtype=float), kin.pose_to_matrix(tool.xyz, tool.q))[:3, 3]
+        off = float(np.linalg.norm(want - got))
+        if off > self.tcp_tolerance:
+            return (
+                f"the controller's TCP is {1000 * off:.1f} mm from where its joints and "
+                f"robot.tcp_offset put it (limit {1000 * self.tcp_tolerance:.1f} mm): its TCP "
+                "is not the config's (a program restarted with the installation's TCP?)"
             )
         return None
 

@@ -103,6 +103,7 @@ def rig_env(rg_server: RGSimServer, loopback_config) -> Iterator[dict]:
         tcp_offset=config.robot.tcp_offset,
         watchdog_hz=10,
         state_timeout=config.robot.state_timeout,
+        tcp_tolerance=config.robot.tcp_tolerance,
     )
     ft = URForceTorque(robot.receive, robot.control)
     gripper = RGGripper("127.0.0.1", rg_server.port, clock=clock, timeout=1.0)
@@ -261,6 +262,17 @@ def test_a_frozen_robot_state_stops_the_arm_then_faults(rig_env: dict) -> None:
     limit = rig.config.robot.state_timeout
     rig_env["clock"].skip(limit + 0.05)
     with pytest.raises(RigFault, match=r"arm: the robot's state is stale: .* \(limit 0\.10 s"):
+        rig.advance(0.02)
+    assert names(robot)[-1] == "stopL"
+
+
+def test_a_controller_tcp_that_is_not_the_configs_stops_the_arm(rig_env: dict) -> None:
+    """A program that restarted with another TCP (here: none, the flange): the controller's
+    TCP then disagrees with the FK of its joints and the config's tool by 21.5 cm."""
+    rig, robot = rig_env["rig"], rig_env["robot"]
+    rig.advance(0.02)
+    robot.tool = np.eye(4)  # the installation's TCP: the flange
+    with pytest.raises(RigFault, match=r"arm: the controller's TCP is 215\.0 mm from where"):
         rig.advance(0.02)
     assert names(robot)[-1] == "stopL"
 
