@@ -105,14 +105,17 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from bt_blind.runner import Runner
 
     out = sys.stdout
-    if args.rig != "sim":
+    simulated = args.rig == "sim" or (args.rig == "real" and args.dry_run)
+    if not simulated:
         for flag, given in (
             ("--scene", args.scene),
             ("--object", args.object),
             ("--gui", args.gui),
         ):
             if given:
-                raise UsageError(f"{flag} applies to --rig sim (this run uses --rig {args.rig})")
+                raise UsageError(
+                    f"{flag} applies to --rig sim or a --dry-run (this run uses --rig {args.rig})"
+                )
     if args.rig == "null" and args.config:
         raise UsageError("--config applies to --rig sim or real (this run uses --rig null)")
     if args.rig != "real" and args.dry_run:
@@ -135,7 +138,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     overrides = parse_sets(args.set)
     tree = load_tree(args.tree, overrides)
     scene = None
-    if args.rig == "sim" and (args.scene or args.object):
+    if simulated and (args.scene or args.object):
         import dataclasses
 
         from bt_blind.rigs import _sim
@@ -371,7 +374,7 @@ def _register_core(sub: Any) -> None:
     p.add_argument(
         "--rig", choices=["sim", "null", "real"], default="sim", help="rig to run on (default sim)"
     )
-    p.add_argument("--scene", metavar="FILE", help="scene file (sim)")
+    p.add_argument("--scene", metavar="FILE", help="scene file (sim, --dry-run)")
     p.add_argument(
         "--object",
         action="append",

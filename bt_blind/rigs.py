@@ -95,7 +95,8 @@ def make_rig(
     scene's seed, ``gui`` opens the PyBullet window; the arm runs behind the
     safety envelope of ``config`` (default: the shipped real-robot config's
     limits), or with ``safety=False`` behind none. ``real``: ``config`` (a rig
-    YAML file) is required; ``dry_run`` never moves the robot. Mistakes raise
+    YAML file) is required; ``dry_run`` never moves the robot (it simulates ``scene``,
+    ``seed`` and ``gui`` as ``sim`` does, behind the config's envelope). Mistakes raise
     UsageError/SceneError/ConfigError (exit 2); a fault while connecting raises
     HardwareError (exit 3).
     """
@@ -127,7 +128,9 @@ def make_rig(
         except ImportError as e:
             raise UsageError(f"the real rig cannot be loaded ({e})") from None
         try:
-            return real.make_real_rig(os.fspath(config), dry_run=dry_run)
+            if dry_run and seed is not None:
+                scene = dataclasses.replace(scene or _sim().Scene.default(), seed=int(seed))
+            return real.make_real_rig(os.fspath(config), dry_run=dry_run, scene=scene, gui=gui)
         except HardwareInputError as e:
             raise located(e, ConfigError) from None
         except RigFault as e:

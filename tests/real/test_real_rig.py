@@ -8,6 +8,7 @@ pymodbus's Modbus TCP server, the skin a UDP sender: every byte stays on
 from __future__ import annotations
 
 import json
+import math
 import re
 import socket
 import threading
@@ -488,6 +489,26 @@ def test_run_dry_run_from_the_cli(capsys) -> None:
         and result["info"]["rig"] == "dry-run"
         and result["info"]["safety"]["violations"] == []
     )
+
+
+def test_the_dry_run_takes_the_simulations_scene_objects_and_seed(capsys, tmp_path) -> None:
+    """--object, --scene and --seed place the dry run's simulated world, as in the sim."""
+    path = Path(__file__).resolve().parents[2] / "configs" / "ur10e_airskin.yaml"
+    base = ["run", "examples/hello", "--rig", "real", "--config", str(path), "--dry-run", "--json"]
+    code, out, _ = run_cli([*base, "--object", "block:0.1,0.6,30", "--seed", "3"], capsys)
+    result = json.loads(out.strip().splitlines()[-1])
+    assert code == 0 and result["info"]["rig"] == "dry-run", result
+    assert result["info"]["seed"] == 3
+    (block,) = result["info"]["objects"]
+    assert block["type"] == "block" and math.dist(block["xy"], (0.1, 0.6)) < 0.02, block
+    scene = tmp_path / "two.yaml"
+    scene.write_text("objects: [{type: can, xy: [0.2, 0.5]}, {type: can, xy: [-0.2, 0.5]}]\n")
+    code, out, _ = run_cli([*base, "--scene", str(scene)], capsys)
+    assert code == 0 and json.loads(out.strip().splitlines()[-1])["objects_total"] == 2
+    code, _, err = run_cli(
+        ["run", "examples/hello", "--rig", "null", "--object", "can:0,0.6"], capsys
+    )
+    assert code == 2 and "--object applies to --rig sim or a --dry-run" in err
 
 
 def test_joint_path_checks_use_the_real_tool(rig_env: dict) -> None:
