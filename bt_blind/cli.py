@@ -379,7 +379,7 @@ def _register_core(sub: Any) -> None:
         "--object",
         action="append",
         metavar="TYPE:X,Y[,YAW_DEG]",
-        help="place an object (sim; repeatable; replaces the scene's objects)",
+        help="place an object (sim, --dry-run; repeatable; replaces the scene's objects)",
     )
     p.add_argument(
         "--set", action="append", metavar="K=V", help="override a tree param (repeatable)"

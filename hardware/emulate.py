@@ -21,7 +21,8 @@ Fault commands, one per line on stdin: the controller's (``silent S``,
 off|on``, ``speed F``: the speed slider), ``skin stop``, ``skin start``, ``gripper delay S`` (each Modbus
 reply takes S seconds), ``state`` (the controller's modes and the arm's joints
 as JSON), ``truth`` (the simulation's ground truth as JSON) and
-``quit``; the ground truth is printed when the emulator stops too.
+``quit``; the ground truth is printed when the emulator stops too. When stdin
+ends, it serves on until SIGINT or SIGTERM.
 """
 
 from __future__ import annotations
@@ -187,21 +188,38 @@ class RigEmulator:
         )
 
 
-def serve(emulator: RigEmulator, commands: TextIO = sys.stdin, out: TextIO = sys.stdout) -> int:
-    """Run until ``quit`` (or the end of ``commands``); print the ground truth at the end."""
+def serve(
+    emulator: RigEmulator,
+    commands: TextIO = sys.stdin,
+    out: TextIO = sys.stdout,
+    until: threading.Event | None = None,
+) -> int:
+    """Serve until ``quit`` on ``commands``, or after their end until SIGINT or SIGTERM
+    (a KeyboardInterrupt; or ``until`` set); print the ground truth at the end.
+
+    The end of stdin does not stop it, so it runs in the background or under a
+    service manager (stdin from /dev/null) as well as in a terminal.
+    """
     emulator.start()
     print(emulator.describe(), file=out, flush=True)
     try:
+        quit_ = False
         for line in commands:
             line = line.strip()
             if not line:
                 continue
             if line == "quit":
+                quit_ = True
                 break
             try:
                 print(emulator.command(line), file=out, flush=True)
             except (ValueError, IndexError) as exc:
                 print(f"error: {exc}", file=out, flush=True)
+        if not quit_:
+            print("stdin ended: serving until SIGINT or SIGTERM", file=out, flush=True)
+            (until or threading.Event()).wait()
+    except KeyboardInterrupt:
+        pass  # SIGINT, or SIGTERM through the command line's handler: stop serving
     finally:
         truth = emulator.truth()
         emulator.close()

@@ -198,6 +198,32 @@ def test_a_tree_runs_end_to_end_through_the_drivers(tmp_path: Path) -> None:
     assert np.hypot(*np.subtract(found[-1]["center"][:2], can["xy"])) < 0.03
 
 
+def test_the_emulator_serves_on_after_its_stdin_ends_and_stops_on_sigterm(tmp_path: Path) -> None:
+    """Started as a service would start it (stdin from /dev/null): it keeps serving, and
+    SIGTERM ends it cleanly (exit 0, the ground truth printed)."""
+    config, _host = _config(tmp_path)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "bt_blind", "emulate", "--config", str(config)],
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=ROOT,
+    )
+    try:
+        assert proc.stdout.readline().startswith("ready:")
+        assert proc.stdout.readline().startswith("stdin ended: serving until SIGINT or SIGTERM")
+        rc, report = _check_rig(config, "--only", "robot,gripper")
+        assert rc == 0, report
+        proc.send_signal(signal.SIGTERM)
+        out, err = proc.communicate(timeout=30)
+        assert proc.returncode == 0, err
+        assert out.startswith("truth: ") and "Traceback" not in err
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+
+
 def test_check_rig_names_why_a_robot_that_answers_cannot_run(tmp_path: Path) -> None:
     """Protective stop, emergency stop, remote control off, the speed slider below 100 %:
     each one a named miss and exit 3, though every device answers; 0 once released."""
