@@ -87,6 +87,10 @@ SCRIPT_PORTS = (30002, 30003)
 FORCE_LIMIT = 150.0
 #: The deceleration (rad/s^2 or m/s^2 along the path) when a program stops with the arm moving.
 PROGRAM_STOP_DECEL = 3.0
+#: The installation's TCP and payload, which every new program starts with (the flange,
+#: nothing mounted): the client's setTcp and setPayload do not outlive its program.
+INSTALLATION_TCP = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+INSTALLATION_PAYLOAD = 0.0
 #: The controller version reported (a UR10e on PolyScope 5.11).
 CONTROLLER_VERSION = (5, 11, 0, 108249)
 _MAX_HZ = 500.0
@@ -491,6 +495,11 @@ class ControllerEmulator:
         if not (safe and running) or self.robot is None:
             return  # the controller does not start a program in a stop or without an arm
         self.end_program("replaced by a new program")
+        # A new program starts from the installation: its TCP (the flange here) and
+        # payload, and no RTDE watchdog (a fresh ControlScript has none) until the
+        # client sets them again, as a real controller does after a reconnect.
+        self.robot.set_tcp(list(INSTALLATION_TCP))
+        self.robot.set_payload(INSTALLATION_PAYLOAD, [0.0, 0.0, 0.0])
         script = ControlScript(
             self.state.registers,
             self.state.lock,

@@ -185,3 +185,23 @@ def test_the_control_interface_refuses_a_robot_in_local_control(
     ur_emulator.say("remote off")
     with pytest.raises(RuntimeError, match="remote control"):
         rtde_control.RTDEControlInterface(ur_emulator.host, 125.0)
+
+
+def test_a_new_program_starts_with_the_installations_tcp(ur_emulator: URControllerProcess) -> None:
+    """A client's setTcp lasts as long as its program: a new control script (a reconnect
+    uploads one) starts from the installation's TCP, the flange, until it is set again."""
+    control, receive = _connect(ur_emulator.host)
+    try:
+        assert control.setTcp(TCP)
+        time.sleep(0.05)  # the next state published
+        flange = kin.fk(np.array(receive.getActualQ()))
+        tcp = ur_pose_matrix(receive.getActualTCPPose())
+        assert np.allclose(tcp, flange @ ur_pose_matrix(TCP), atol=1e-6)
+        control.disconnect()
+        control = rtde_control.RTDEControlInterface(ur_emulator.host, 125.0)  # a new program
+        time.sleep(0.05)
+        flange = kin.fk(np.array(receive.getActualQ()))
+        assert np.allclose(ur_pose_matrix(receive.getActualTCPPose()), flange, atol=1e-6)
+    finally:
+        control.disconnect()
+        receive.disconnect()
