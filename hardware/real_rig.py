@@ -251,9 +251,12 @@ class RealRig:
                     poll()
             problem = self._device_problem()
             if problem is None:
-                self.raw_arm.kick()  # the robot-side RTDE watchdog
-                self.arm.poll()  # the force guard
-                self._moving = bool(self.arm.motion().moving)
+                try:
+                    self.raw_arm.kick()  # the robot-side RTDE watchdog
+                    self.arm.poll()  # the force guard
+                    self._moving = bool(self.arm.motion().moving)
+                except RigFault as exc:  # named by its device, as the health checks are
+                    raise RigFault(f"arm: {exc}") from None
         except RigFault as exc:
             problem = str(exc)
         except Exception as exc:
