@@ -158,6 +158,21 @@ def _rig_time(log: Path) -> float:
     return 0.0
 
 
+def _sweeping(p: subprocess.Popen, emu: _RigEmulator, log: Path) -> float:
+    """Wait until the run is connected and sweeping: its own tick log past 5 s of rig time
+    (the first descent) with the arm moving, however long the start takes (at most 90 s
+    of wall time, a generous bound on the event). Returns the largest joint speed seen."""
+    deadline = time.monotonic() + 90.0
+    moving = 0.0
+    while p.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.1)
+        if _rig_time(log) >= 5.0:
+            moving = float(np.max(np.abs(json.loads(emu.say("state"))["qd"])))
+            if moving > 0.01:
+                break
+    return moving
+
+
 @pytest.mark.xfail(
     reason="open: since the localize tree's F/T threshold became 6 N, the scan through the "
     "emulated drivers misses the can (the same tree finds it in the simulation); see CHANGELOG",
@@ -265,14 +280,7 @@ def test_a_clean_run_ends_the_control_script_and_sigterm_stops_the_arm(tmp_path:
 
         log = tmp_path / "run.jsonl"
         p = _run(emu.config, "clear_table", log)
-        deadline = time.monotonic() + 90.0
-        moving = 0.0
-        while p.poll() is None and time.monotonic() < deadline:
-            time.sleep(0.1)
-            if _rig_time(log) >= 5.0:
-                moving = np.max(np.abs(json.loads(emu.say("state"))["qd"]))
-                if moving > 0.01:
-                    break
+        moving = _sweeping(p, emu, log)
         assert p.poll() is None and moving > 0.01, p.communicate()
         p.send_signal(signal.SIGTERM)
         out, err = p.communicate(timeout=30)
@@ -338,16 +346,7 @@ def test_a_fault_mid_scan_stops_the_arm_and_exits_3(
     try:
         log = tmp_path / "run.jsonl"
         p = _run(emu.config, "clear_table", log)
-        # Connected and sweeping: the run's own tick log past 5 s of rig time (the first
-        # descent) with the arm moving, waited for however long the start takes.
-        deadline = time.monotonic() + 90.0
-        moving = 0.0
-        while p.poll() is None and time.monotonic() < deadline:
-            time.sleep(0.1)
-            if _rig_time(log) >= 5.0:
-                moving = np.max(np.abs(json.loads(emu.say("state"))["qd"]))
-                if moving > 0.01:
-                    break
+        moving = _sweeping(p, emu, log)
         assert p.poll() is None, p.communicate()
         assert moving > 0.01  # the arm was moving when the fault came
         emu.say(fault)
