@@ -240,9 +240,7 @@ class RealRig:
         now = self.clock.now()
         with self._lock:
             self._last_cycle = now
-            pending = self._fault
-        if pending is not None:
-            self._trip(pending)
+        self._trip_pending()
         problem: str | None = None
         try:
             for part in (self.skin, self.gripper):
@@ -288,16 +286,20 @@ class RealRig:
         next ``advance`` would see the stop. The run then ends as the fault it is
         (exit 3), not as a tree failure.
         """
-        with self._lock:
-            pending = self._fault
-        if pending is not None:
-            self._trip(pending)
+        self._trip_pending()
         try:
             problem = self._device_problem()
         except RigFault as exc:
             problem = str(exc)
         if problem is not None:
             self._trip(problem)
+
+    def _trip_pending(self) -> None:
+        """Raise the fault the host watchdog (or an earlier cycle) recorded, if any."""
+        with self._lock:
+            pending = self._fault
+        if pending is not None:
+            self._trip(pending)
 
     def _trip(self, message: str) -> None:
         """Stop everything, remember the fault, raise it."""

@@ -173,6 +173,18 @@ def _sweeping(p: subprocess.Popen, emu: _RigEmulator, log: Path) -> float:
     return moving
 
 
+def _comes_to_rest(emu: _RigEmulator, timeout: float = 20.0) -> bool:
+    """Whether the emulated arm comes to rest (every joint under 0.01 rad/s), waiting at
+    most ``timeout`` s of wall time: a generous bound on the event, not a claim on its time."""
+    deadline = time.monotonic() + timeout
+    while True:
+        if np.max(np.abs(json.loads(emu.say("state"))["qd"])) < 0.01:
+            return True
+        if time.monotonic() >= deadline:
+            return False
+        time.sleep(0.05)
+
+
 @pytest.mark.xfail(
     reason="open: since the localize tree's F/T threshold became 6 N, the scan through the "
     "emulated drivers misses the can (the same tree finds it in the simulation); see CHANGELOG",
@@ -288,12 +300,7 @@ def test_a_clean_run_ends_the_control_script_and_sigterm_stops_the_arm(tmp_path:
         assert "INTERRUPTED: terminated (SIGTERM)" in out and "Traceback" not in err, (out, err)
         stops = emu.program_stops()
         assert stops == ["Received stop script!"] * 2, stops  # never the RTDE watchdog
-        deadline = time.monotonic() + 20.0
-        while time.monotonic() < deadline:
-            if np.max(np.abs(json.loads(emu.say("state"))["qd"])) < 0.01:
-                break
-            time.sleep(0.05)
-        assert np.max(np.abs(json.loads(emu.say("state"))["qd"])) < 0.01
+        assert _comes_to_rest(emu)
     finally:
         emu.close()
 
@@ -351,15 +358,10 @@ def test_a_fault_mid_scan_stops_the_arm_and_exits_3(
         assert moving > 0.01  # the arm was moving when the fault came
         emu.say(fault)
         out, err = p.communicate(timeout=30)
-        t_exit = time.monotonic()
         assert p.returncode == 3, (out, err)
         lines = [line for line in err.strip().splitlines() if line.startswith("bt-blind")]
         assert len(lines) == 1 and f"rig fault: {device}" in lines[0] and words in lines[0], err
         assert "Traceback" not in err
-        while time.monotonic() - t_exit < 20.0:  # comes to rest (generous: the event, not its time)
-            if np.max(np.abs(json.loads(emu.say("state"))["qd"])) < 0.01:
-                break
-            time.sleep(0.05)
-        assert np.max(np.abs(json.loads(emu.say("state"))["qd"])) < 0.01
+        assert _comes_to_rest(emu)
     finally:
         emu.close()
