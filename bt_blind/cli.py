@@ -21,11 +21,12 @@ import os
 import signal
 import sys
 import threading
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any, TextIO
 
 from bt_blind import __version__
-from bt_blind.errors import EXIT_INVALID, BtBlindError, TreeLoadErrors, UsageError
+from bt_blind.errors import EXIT_INVALID, BtBlindError, ConfigError, TreeLoadErrors, UsageError
+from hardware.errors import HardwareInputError
 
 __all__ = ["main", "build_parser", "SUBCOMMAND_MODULES", "parse_sets", "run_observers"]
 
@@ -36,6 +37,7 @@ SUBCOMMAND_MODULES: list[str] = [
     "bt_blind.cli_plot",
     "bt_blind.cli_rig",
     "bt_blind.cli_emulate",
+    "bt_blind.cli_calibrate",
     "bt_blind.cli_trees",
 ]
 
@@ -53,6 +55,25 @@ def parse_sets(items: Sequence[str] | None) -> dict[str, str]:
             raise UsageError(f"--set expects KEY=VALUE, got {item!r}")
         out[key] = value
     return out
+
+
+#: The slowest ``--speed-scale``: the motions' timeouts (10x the planned time) still hold.
+MIN_SPEED_SCALE = 0.1
+
+
+def calibrated_guards(
+    config: str, declared: Mapping[str, Any], overrides: Mapping[str, str]
+) -> dict[str, str]:
+    """The rig config's calibrated F/T guards (``ft.guards``, from ``bt-blind calibrate
+    ft --write``) for the params the tree declares and ``--set`` does not give."""
+    from bt_blind.rigs import located
+    from hardware.rig_config import load_rig_config
+
+    try:
+        guards = load_rig_config(config).ft.guards
+    except HardwareInputError as e:
+        raise located(e, ConfigError) from None
+    return {k: str(v) for k, v in guards.items() if k in declared and k not in overrides}
 
 
 def _print_errors(e: BtBlindError, err: TextIO) -> None:
@@ -118,6 +139,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
                 )
     if args.rig == "null" and args.config:
         raise UsageError("--config applies to --rig sim or real (this run uses --rig null)")
+    if not MIN_SPEED_SCALE <= args.speed_scale <= 1.0:
+        raise UsageError(
+            f"--speed-scale must be in [{MIN_SPEED_SCALE:g}, 1] (got {args.speed_scale:g}): "
+            "the trees' motion timeouts allow motions up to ten times slower"
+        )
+    if args.speed_scale != 1.0 and (args.no_safety or args.rig == "null"):
+        raise UsageError("--speed-scale works through the safety layer (not with --no-safety)")
     if args.rig != "real" and args.dry_run:
         raise UsageError("--dry-run applies to --rig real (the other rigs never move a robot)")
     if args.no_safety:
@@ -137,6 +165,16 @@ def _cmd_run(args: argparse.Namespace) -> int:
         )
     overrides = parse_sets(args.set)
     tree = load_tree(args.tree, overrides)
+    if args.rig == "real" and args.config:
+        calibrated = calibrated_guards(args.config, tree.param_decls, overrides)
+        if calibrated:
+            tree = load_tree(args.tree, {**overrides, **calibrated})
+            print(
+                "bt-blind: F/T guards from the config's calibration (its ft.guards): "
+                + ", ".join(f"{k}={v}" for k, v in calibrated.items()),
+                file=sys.stderr,
+                flush=True,
+            )
     scene = None
     if simulated and (args.scene or args.object):
         import dataclasses
@@ -162,6 +200,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         dry_run=args.dry_run,
         safety=not args.no_safety,
     )
+    if args.speed_scale != 1.0 and getattr(rig, "arm", None) is not None:
+        rig.arm.speed_scale = args.speed_scale
     try:
         runner = Runner(tree, rig, rate_hz=args.rate, max_time=args.max_time, observers=observers)
         result = runner.run()
@@ -443,6 +483,14 @@ def _register_core(sub: Any) -> None:
         "--no-safety",
         action="store_true",
         help="sim only, for research: run without the safety envelope (loud; off by default)",
+    )
+    p.add_argument(
+        "--speed-scale",
+        type=float,
+        default=1.0,
+        metavar="F",
+        help=f"scale every motion's speed and acceleration by F ({MIN_SPEED_SCALE:g}..1, "
+        "default 1), on every rig: for a first slow trial on the robot",
     )
     p.set_defaults(func=_cmd_run)
 

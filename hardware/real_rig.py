@@ -446,15 +446,23 @@ class DryRunRig:
 
 
 def make_real_rig(
-    config_path: str | Path, dry_run: bool = False, *, scene: Any = None, gui: bool = False
+    config_path: str | Path | RigConfig,
+    dry_run: bool = False,
+    *,
+    scene: Any = None,
+    gui: bool = False,
 ) -> Any:
     """The rig for ``--rig real``: a connected :class:`RealRig`, or with ``dry_run`` a :class:`DryRunRig`.
 
     Raises :class:`~hardware.errors.HardwareInputError` for a bad config (with
     ``path:line:col``) and :class:`~hardware.interfaces.RigFault` when a device
-    cannot be reached. ``scene`` and ``gui`` apply to the dry run only.
+    cannot be reached. ``scene`` and ``gui`` apply to the dry run only. A
+    :class:`~hardware.rig_config.RigConfig` already loaded (and maybe changed,
+    as calibration changes its limits) may stand for the path.
     """
-    config = load_rig_config(config_path)
+    config = (
+        config_path if isinstance(config_path, RigConfig) else load_rig_config(config_path)
+    )
     if dry_run:
         from hardware.sim import Scene, SimRig
 

@@ -35,6 +35,8 @@ __all__ = [
     "GripperConfig",
     "SkinConfig",
     "WatchdogConfig",
+    "FtConfig",
+    "FT_GUARDS",
     "RigConfigError",
     "load_rig_config",
     "parse_rig_config",
@@ -98,6 +100,26 @@ class WatchdogConfig:
 
 
 @dataclass(frozen=True)
+class FtConfig:
+    """The wrist F/T sensor at rest as ``bt-blind calibrate ft`` measured it (all optional).
+
+    ``guards`` maps the trees' F/T guard params (``force_threshold``,
+    ``landing_threshold``) to the values derived from that noise; a run on the
+    real rig (or its dry run) uses them for a tree that declares those params
+    and is not given them with ``--set``.
+    """
+
+    force_std: tuple[float, ...] | None = None
+    torque_std: tuple[float, ...] | None = None
+    drift_per_s: tuple[float, ...] | None = None
+    guards: dict[str, float] = field(default_factory=dict)
+
+
+#: The tree params an F/T calibration may set (``ft.guards``).
+FT_GUARDS = ("force_threshold", "landing_threshold")
+
+
+@dataclass(frozen=True)
 class RigConfig:
     """A whole real-rig config, validated."""
 
@@ -109,6 +131,7 @@ class RigConfig:
     workspace: Workspace
     limits: SafetyLimits
     watchdog: WatchdogConfig
+    ft: FtConfig = field(default_factory=FtConfig)
 
 
 class RigConfigError(HardwareInputError):
@@ -126,7 +149,7 @@ class RigConfigError(HardwareInputError):
         return "\n".join(HardwareInputError.__str__(e) for e in self.errors)
 
 
-_TOP = ("name", "robot", "gripper", "skin", "workspace", "safety", "watchdog")
+_TOP = ("name", "robot", "gripper", "skin", "workspace", "safety", "watchdog", "ft")
 
 
 def load_rig_config(path: str | Path) -> RigConfig:
@@ -181,6 +204,7 @@ def _parse(r: ConfigReader, root: yaml.Node) -> RigConfig | None:
         m = r.mapping(top["watchdog"], "watchdog", ("timeout",))
         if m is not None:
             wd = WatchdogConfig(timeout=r.number(m, "timeout", "watchdog", 0.5, lo=0.05, hi=10.0))
+    ft = _ft(r, top.get("ft"))
     if robot is None or gripper is None or skin is None or limits is None or workspace is None:
         return None
     return RigConfig(
@@ -192,6 +216,26 @@ def _parse(r: ConfigReader, root: yaml.Node) -> RigConfig | None:
         workspace=workspace,
         limits=limits,
         watchdog=wd,
+        ft=ft,
+    )
+
+
+def _ft(r: ConfigReader, node: yaml.Node | None) -> FtConfig:
+    if node is None:
+        return FtConfig()
+    m = r.mapping(node, "ft", ("force_std", "torque_std", "drift_per_s", "guards"))
+    if m is None:
+        return FtConfig()
+    guards: dict[str, float] = {}
+    if "guards" in m:
+        g = r.mapping(m["guards"], "ft.guards", FT_GUARDS)
+        for key in g or {}:
+            guards[key] = r.number(g, key, "ft.guards", None, positive=True, hi=200.0)
+    return FtConfig(
+        force_std=r.vector(m, "force_std", "ft", 3, None),
+        torque_std=r.vector(m, "torque_std", "ft", 3, None),
+        drift_per_s=r.vector(m, "drift_per_s", "ft", 3, None),
+        guards={k: v for k, v in guards.items() if v is not None},
     )
 
 

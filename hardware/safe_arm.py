@@ -28,6 +28,10 @@ class SafeArm:
     ``ft`` (optional) feeds the force guard in :meth:`poll`; ``clock`` stamps the
     violations. Pass ``envelope``, or ``limits`` (with ``tool`` and ``body`` for
     path checks) to build one.
+
+    :attr:`speed_scale` (``bt-blind run --speed-scale``, for first trials) scales
+    every command's speed and acceleration before it is checked, on every rig
+    alike; it is in :meth:`summary`, so the run's record says it.
     """
 
     def __init__(
@@ -59,6 +63,7 @@ class SafeArm:
         self._current_id = 0
         self._inner_id: int | None = None
         self._error: str | None = None
+        self.speed_scale = 1.0
 
     # ------------------------------------------------------------------ bookkeeping
 
@@ -117,6 +122,7 @@ class SafeArm:
     def move_linear(self, target: Pose, speed: float, accel: float) -> int:
         """Check, then start a straight-line move; a refused one reports its reason in :meth:`motion`."""
         self.commands_checked += 1
+        speed, accel = speed * self.speed_scale, accel * self.speed_scale
         start = self.arm.tcp_pose()
         tgt = tuple(float(v) for v in target.position)
         problem = self.check_linear(start, target, speed, accel)
@@ -141,6 +147,7 @@ class SafeArm:
     def move_joints(self, q: np.ndarray, speed: float, accel: float) -> int:
         """Check, then start a joint move; refused while the force guard holds."""
         self.commands_checked += 1
+        speed, accel = speed * self.speed_scale, accel * self.speed_scale
         qa = tuple(float(v) for v in np.asarray(q, dtype=float).reshape(-1))
         problem = self.check_joints(np.asarray(q, dtype=float), speed, accel)
         if problem is None and self.force_latched:
@@ -210,5 +217,6 @@ class SafeArm:
         return {
             "commands_checked": self.commands_checked,
             "commands_refused": self.commands_refused,
+            "speed_scale": self.speed_scale,
             "violations": [v.to_json() for v in self.violations],
         }

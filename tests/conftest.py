@@ -51,6 +51,7 @@ def tree_file(tmp_path: Path) -> Callable[..., Path]:
 #: test while the others are idle; the order of everything else is kept.
 LONG_MODULES = (
     "tests/real/test_emulate.py",
+    "tests/real/test_calibrate.py",
     "tests/test_plus_behaviours.py",
     "tests/experiments/test_experiments_sim.py",
     "tests/experiments/test_campaign_file.py",

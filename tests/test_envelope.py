@@ -189,3 +189,35 @@ def test_a_guarded_search_ends_where_the_envelope_does() -> None:
     runner, safe, clock = _runner(arm, [Leg(Pose((0.0, 0.22, 0.3), DOWN), 0.08, 0.5)], [])
     assert _run_all(runner, clock) is LegOutcome.ERROR and safe.commands_refused == 1
     assert "refused by the safety layer" in runner.error
+
+
+def test_the_speed_scale_slows_every_command_before_its_checks() -> None:
+    arm = at((0.0, 0.6, 0.35))
+    safe = SafeArm(arm, envelope=ENVELOPE)
+    safe.speed_scale = 0.25
+    safe.move_joints(arm.q, 0.8, 1.2)
+    safe.move_linear(Pose(np.array([0.0, 0.6, 0.3]), np.array(DOWN)), 0.4, 1.0)
+    assert [c[2:] for c in arm.sent] == [(0.2, 0.3), (0.1, 0.25)]
+    assert safe.summary()["speed_scale"] == 0.25
+
+
+@pytest.mark.parametrize(
+    "rig", [("--rig", "sim"), ("--rig", "real", "--config", str(CONFIG), "--dry-run")]
+)
+def test_a_run_at_half_speed_takes_longer_and_says_so(
+    capsys, tmp_path: Path, rig: tuple[str, ...]
+) -> None:
+    tree = tmp_path / "there.yaml"
+    tree.write_text(OUTSIDE.replace("y: 0.22", "y: 0.60"))
+    times = {}
+    for scale in ("1", "0.5"):
+        rc, result, _ = run_json(capsys, "run", str(tree), *rig, "--speed-scale", scale)
+        assert rc == 0 and result["info"]["safety"]["speed_scale"] == float(scale)
+        times[scale] = result["rig_time_s"]
+    assert times["0.5"] > 1.5 * times["1"]
+
+
+@pytest.mark.parametrize("scale", ["0", "1.5", "0.05"])
+def test_a_speed_scale_out_of_range_is_a_usage_error(capsys, scale: str) -> None:
+    assert main(["run", "examples/hello", "--rig", "sim", "--speed-scale", scale]) == 2
+    assert "--speed-scale must be in [0.1, 1]" in capsys.readouterr().err

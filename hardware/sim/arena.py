@@ -60,8 +60,14 @@ BASKET = Basket()
 ROBOT_BASE_RADIUS = 0.095
 
 
-def build_arena(client: int, friction: float, *, visual: bool = False) -> dict[str, int]:
-    """Create the static table and basket bodies; returns their body ids by name."""
+def build_arena(
+    client: int, friction: float, *, visual: bool = False, table_z: float = 0.0
+) -> dict[str, int]:
+    """Create the static table and basket bodies; returns their body ids by name.
+
+    ``table_z`` raises the table's top that far above :data:`TABLE` (a table
+    that is not where the rig's config says); the basket stays where it is.
+    """
     import pybullet as p
 
     t = TABLE
@@ -80,7 +86,7 @@ def build_arena(client: int, friction: float, *, visual: bool = False) -> dict[s
         0.0,
         col,
         vis,
-        basePosition=[cx, cy, t.z - t.thickness / 2.0],
+        basePosition=[cx, cy, t.z + table_z - t.thickness / 2.0],
         physicsClientId=client,
     )
     p.changeDynamics(table, -1, lateralFriction=friction, restitution=0.0, physicsClientId=client)

@@ -220,7 +220,9 @@ class SimRig:
             deterministicOverlappingPairs=1,
             physicsClientId=c,
         )
-        self._arena = build_arena(c, float(scene.friction), visual=self.gui)
+        self._arena = build_arena(
+            c, float(scene.friction), visual=self.gui, table_z=float(scene.table_z)
+        )
         self.robot = build_robot(p, c, np.asarray(HOME_Q), visual=self.gui)
         seeds = np.random.SeedSequence(int(scene.seed)).spawn(3)
         self._objects: list[tuple[str, int]] = []
@@ -231,7 +233,9 @@ class SimRig:
         ):
             otype = OBJECT_TYPES[spec.type]
             com = otype.com_filled(float(scene.fidelity["stone_fill"]))
-            body = spawn_object(c, otype, (x, y), yaw, table_z=TABLE.z, visual=self.gui, com=com)
+            body = spawn_object(
+                c, otype, (x, y), yaw, table_z=TABLE.z + scene.table_z, visual=self.gui, com=com
+            )
             self._coms.append(com)
             scale = float(scene.fidelity["object_mass_scale"])
             if scale != 1.0:

@@ -4,6 +4,7 @@ A scene is data, so an experiment is a list of scenes. Scene files are YAML::
 
     seed: 7
     friction: 0.9                  # table (rubber mat) x object, Coulomb
+    table_z: 0.005                 # the table 5 mm higher than the rig's config says
     objects:
       - {type: can, xy: [0.0, 0.6]}
       - {type: block, xy: [0.25, 0.75], yaw_deg: 45}
@@ -99,6 +100,7 @@ _TOP_KEYS = (
     "name",
     "seed",
     "friction",
+    "table_z",
     "objects",
     "noise",
     "faults",
@@ -109,6 +111,9 @@ _TOP_KEYS = (
     "fidelity",
 )
 _OBJECT_KEYS = ("type", "xy", "yaw_deg")
+#: How far (m) a scene's table may stand above (or below) where the rig's config puts it.
+TABLE_Z_RANGE = (-0.05, 0.05)
+
 # Clearance kept between an object and the robot base / the table edge / another object.
 _CLEAR = 0.01
 
@@ -153,6 +158,8 @@ class Scene:
     placement_jitter: dict[str, Any] = field(default_factory=dict)
     profile: str = DEFAULT_PROFILE
     fidelity: dict[str, Any] = field(default_factory=dict)
+    table_z: float = 0.0
+    "How much higher (m) the simulated table top stands than the rig's config assumes."
 
     def __post_init__(self) -> None:
         self.objects = list(self.objects)
@@ -189,6 +196,7 @@ class Scene:
             "name": self.name,
             "seed": int(self.seed),
             "friction": float(self.friction),
+            "table_z": float(self.table_z),
             "objects": [o.to_dict() for o in self.objects],
             "noise": dict(self.noise),
             "faults": {
@@ -407,6 +415,9 @@ def parse_scene_node(doc: YamlDoc, node: yaml.Node, name: str) -> Scene:
         kwargs["seed"] = int(v)
     if "friction" in top:
         kwargs["friction"] = _number(doc, top["friction"][1], "friction", 0.0, 5.0)
+    if "table_z" in top:
+        lo, hi = TABLE_Z_RANGE
+        kwargs["table_z"] = _number(doc, top["table_z"][1], "table_z", lo, hi)
     if "noise" in top:
         kwargs["noise"] = _numbers(doc, "noise", top["noise"][1], DEFAULT_NOISE, {})
     if "rates" in top:

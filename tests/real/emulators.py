@@ -15,6 +15,7 @@ import sys
 import tempfile
 import time
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -77,3 +78,61 @@ def ur_emulator() -> Iterator[URControllerProcess]:
         yield emu
     finally:
         emu.close()
+
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def emulated_config(tmp_path: Path) -> tuple[Path, str]:
+    """A copy of configs/emulated.yaml on a loopback address and ports of this test's own."""
+    host = f"127.{random.randint(2, 250)}.{os.getpid() % 250 + 1}.{random.randint(2, 250)}"
+    port = random.randint(20000, 40000)
+    text = (ROOT / "configs" / "emulated.yaml").read_text()
+    text = text.replace("127.0.0.42", host).replace("port: 50100", f"port: {port}")
+    text = text.replace("port: 5020 ", f"port: {port + 1} ")
+    path = tmp_path / "emulated.yaml"
+    path.write_text(text)
+    return path, host
+
+
+class RigEmulator:
+    """``bt-blind emulate`` on a config of this test's own; stdin commands."""
+
+    def __init__(self, tmp_path: Path, *args: str) -> None:
+        self.config, self.host = emulated_config(tmp_path)
+        err = tmp_path / "emulate.stderr"
+        with err.open("w") as stderr:
+            self.proc = subprocess.Popen(
+                [sys.executable, "-m", "bt_blind", "emulate", "--config", str(self.config), *args],
+                stdin=subprocess.PIPE,
+                stdout=subprocess.PIPE,
+                stderr=stderr,
+                text=True,
+                cwd=ROOT,
+            )
+        self.ready = self.proc.stdout.readline()
+        self.stderr = err
+        assert self.ready.startswith("ready:"), (self.ready, err.read_text()[-2000:])
+
+    def program_stops(self) -> list[str]:
+        """Why the controller stopped each control program so far (its log, in order)."""
+        marker = "controller: program stopped: "
+        return [
+            line.split(marker, 1)[1]
+            for line in self.stderr.read_text().splitlines()
+            if marker in line
+        ]
+
+    def say(self, command: str) -> str:
+        self.proc.stdin.write(command + "\n")
+        self.proc.stdin.flush()
+        return self.proc.stdout.readline().strip()
+
+    def close(self) -> dict:
+        """Quit; the ground truth it printed."""
+        try:
+            out = self.proc.communicate("quit\n", timeout=20)[0]
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            return {}
+        return json.loads(out.split("truth: ", 1)[1])

@@ -7,8 +7,6 @@ of this test's own, so tests can run side by side.
 from __future__ import annotations
 
 import json
-import os
-import random
 import signal
 import subprocess
 import sys
@@ -21,18 +19,10 @@ import pytest
 pytest.importorskip("rtde_receive")
 pytest.importorskip("pymodbus")
 
+from tests.real.emulators import RigEmulator as _RigEmulator  # noqa: E402
+from tests.real.emulators import emulated_config as _config  # noqa: E402
+
 ROOT = Path(__file__).resolve().parents[2]
-
-
-def _config(tmp_path: Path) -> tuple[Path, str]:
-    host = f"127.{random.randint(2, 250)}.{os.getpid() % 250 + 1}.{random.randint(2, 250)}"
-    port = random.randint(20000, 40000)
-    text = (ROOT / "configs" / "emulated.yaml").read_text()
-    text = text.replace("127.0.0.42", host).replace("port: 50100", f"port: {port}")
-    text = text.replace("port: 5020 ", f"port: {port + 1} ")
-    path = tmp_path / "emulated.yaml"
-    path.write_text(text)
-    return path, host
 
 
 def _check_rig(config: Path, *extra: str) -> tuple[int, dict]:
@@ -44,49 +34,6 @@ def _check_rig(config: Path, *extra: str) -> tuple[int, dict]:
         cwd=ROOT,
     )
     return p.returncode, json.loads(p.stdout.strip().splitlines()[-1])
-
-
-class _RigEmulator:
-    """``bt-blind emulate`` on a config of this test's own; stdin commands."""
-
-    def __init__(self, tmp_path: Path, *args: str) -> None:
-        self.config, self.host = _config(tmp_path)
-        err = tmp_path / "emulate.stderr"
-        with err.open("w") as stderr:
-            self.proc = subprocess.Popen(
-                [sys.executable, "-m", "bt_blind", "emulate", "--config", str(self.config), *args],
-                stdin=subprocess.PIPE,
-                stdout=subprocess.PIPE,
-                stderr=stderr,
-                text=True,
-                cwd=ROOT,
-            )
-        self.ready = self.proc.stdout.readline()
-        self.stderr = err
-        assert self.ready.startswith("ready:"), (self.ready, err.read_text()[-2000:])
-
-    def program_stops(self) -> list[str]:
-        """Why the controller stopped each control program so far (its log, in order)."""
-        marker = "controller: program stopped: "
-        return [
-            line.split(marker, 1)[1]
-            for line in self.stderr.read_text().splitlines()
-            if marker in line
-        ]
-
-    def say(self, command: str) -> str:
-        self.proc.stdin.write(command + "\n")
-        self.proc.stdin.flush()
-        return self.proc.stdout.readline().strip()
-
-    def close(self) -> dict:
-        """Quit; the ground truth it printed."""
-        try:
-            out = self.proc.communicate("quit\n", timeout=20)[0]
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            return {}
-        return json.loads(out.split("truth: ", 1)[1])
 
 
 def test_check_rig_reads_all_three_emulated_devices(tmp_path: Path) -> None:

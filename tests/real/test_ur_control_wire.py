@@ -8,6 +8,7 @@ UR10e. Each test has an emulator of its own (:mod:`tests.real.emulators`).
 from __future__ import annotations
 
 import time
+from typing import Any
 
 import numpy as np
 import pytest
@@ -40,6 +41,17 @@ def _at_rest(receive, within: float = 10.0) -> bool:
     return False
 
 
+def _one_state(receive: Any) -> tuple[list[float], list[float]]:
+    """The TCP pose and the joints of one and the same RTDE state (the receive thread may
+    take a new state between two getters: read until the timestamp holds across both)."""
+    for _ in range(1000):
+        stamp = receive.getTimestamp()
+        pose, q = receive.getActualTCPPose(), receive.getActualQ()
+        if receive.getTimestamp() == stamp:
+            return pose, q
+    raise AssertionError("no RTDE state held still for two reads")
+
+
 def test_control_interface_moves_the_arm_and_answers_kinematics(
     ur_emulator: URControllerProcess,
 ) -> None:
@@ -48,10 +60,10 @@ def test_control_interface_moves_the_arm_and_answers_kinematics(
         assert control.isConnected() and control.isProgramRunning()
         assert control.setTcp(TCP) and control.setPayload(1.25, [])
         time.sleep(0.05)  # the next state published (the simulation steps at 150 Hz)
-        start = receive.getActualTCPPose()
+        start, q_now = _one_state(receive)
         # the reported TCP is the one the client set: 215 mm beyond the flange
         flange = ur_pose_matrix(start) @ np.linalg.inv(ur_pose_matrix(TCP))
-        assert np.allclose(kin.fk(np.array(receive.getActualQ())), flange, atol=1e-6)
+        assert np.allclose(kin.fk(np.array(q_now)), flange, atol=1e-6)
 
         target = list(start)
         target[0] += 0.05
