@@ -285,6 +285,7 @@ class Runner:
                 if check is not None:
                     check()  # a device fault that ended the tree is a fault, not its outcome
             except KeyboardInterrupt as e:
+                self._safe_stop()  # the arm first: the behaviours' own stops may wait on a mute link
                 status = "INTERRUPTED"
                 self.request_stop(str(e) or "interrupted (Ctrl-C)")
         except RigFault as e:

@@ -122,6 +122,7 @@ class RealRig:
         self._fault: str | None = None
         self._closed = False
         self._lock = threading.Lock()
+        self._gripper_stopping = False
         self._last_cycle = self.clock.now()
         self._moving = False
         self._wd_stop = threading.Event()
@@ -311,7 +312,20 @@ class RealRig:
         raise RigFault(f"{message} (the arm was stopped)")
 
     def safe_stop(self) -> None:
-        """Stop the arm (and a moving gripper) now; never raises."""
+        """Stop the arm (and a moving gripper) now; never raises.
+
+        The gripper's stop runs beside the arm's, on a thread of its own, so a link
+        that does not answer costs one bound, not the sum of both (each is bounded:
+        the arm's calls by the adapter, the gripper's by its Modbus timeout).
+        """
+        gripper = threading.Thread(
+            target=_quietly, args=(self._stop_gripper,), name="real-rig-gripper-stop", daemon=True
+        )
+        with self._lock:
+            start = not self._gripper_stopping
+            self._gripper_stopping = True
+        if start:  # one gripper stop at a time: a second would queue behind a mute link
+            gripper.start()
         decel = self.config.limits.stop_decel
         try:
             self.raw_arm.stop(decel)
@@ -325,12 +339,17 @@ class RealRig:
                     self.raw_arm.stop(decel)
             except Exception:
                 pass
-        try:
-            if self.gripper.state().busy:
-                self.gripper.stop()
-        except Exception:
-            pass
+        if start:
+            gripper.join(self.config.gripper.timeout + 0.5)
         self._moving = False
+
+    def _stop_gripper(self) -> None:
+        try:
+            if getattr(self.gripper, "dead", None) is None and self.gripper.state().busy:
+                self.gripper.stop()
+        finally:
+            with self._lock:
+                self._gripper_stopping = False
 
     def _watchdog(self) -> None:
         timeout = self.config.watchdog.timeout
@@ -349,10 +368,10 @@ class RealRig:
         """Stop the arm, end the watchdog, close the skin, gripper and robot connections."""
         if self._closed:
             return
+        self._wd_stop.set()
         self.safe_stop()
         self._closed = True
-        self._wd_stop.set()
-        self._wd_thread.join(timeout=2.0)
+        self._wd_thread.join(timeout=0.2)  # a daemon: at most in a stop of its own, bounded
         for part in (self.skin, self.gripper):
             close = getattr(part, "close", None)
             if close is not None:

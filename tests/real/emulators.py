@@ -95,10 +95,24 @@ def emulated_config(tmp_path: Path) -> tuple[Path, str]:
     return path, host
 
 
+#: Held while a whole emulated rig runs: one at a time on this machine. Two real-time
+#: rigs (each a PyBullet world at 150 Hz and a 500 Hz RTDE server, each with a client
+#: beside it) starve a 2-core machine, and a control cycle stalled past the controller's
+#: 250 ms watchdog ends a run that no test meant to end.
+RIG_LOCK = Path(tempfile.gettempdir()) / "bt-blind-rig-emulator.lock"
+
+
 class RigEmulator:
-    """``bt-blind emulate`` on a config of this test's own; stdin commands."""
+    """``bt-blind emulate`` on a config of this test's own; stdin commands.
+
+    Waits for :data:`RIG_LOCK` first, and holds it until :meth:`close`.
+    """
 
     def __init__(self, tmp_path: Path, *args: str) -> None:
+        import fcntl
+
+        self._lock = RIG_LOCK.open("w")
+        fcntl.flock(self._lock, fcntl.LOCK_EX)
         self.config, self.host = emulated_config(tmp_path)
         err = tmp_path / "emulate.stderr"
         with err.open("w") as stderr:
@@ -128,11 +142,21 @@ class RigEmulator:
         self.proc.stdin.flush()
         return self.proc.stdout.readline().strip()
 
+    def kill(self) -> None:
+        """Kill it (a test that froze or killed it) and let the next emulated rig start."""
+        try:
+            self.proc.kill()
+            self.proc.wait(10)
+        finally:
+            self._lock.close()
+
     def close(self) -> dict:
-        """Quit; the ground truth it printed."""
+        """Quit (and let the next emulated rig start); the ground truth it printed."""
         try:
             out = self.proc.communicate("quit\n", timeout=20)[0]
         except subprocess.TimeoutExpired:
             self.proc.kill()
             return {}
+        finally:
+            self._lock.close()  # closing the file releases the lock
         return json.loads(out.split("truth: ", 1)[1])

@@ -257,7 +257,7 @@ def test_a_frozen_or_killed_controller_ends_the_run_with_exit_3(tmp_path: Path, 
     """The emulator (controller, Compute Box and skin in one process) stops mid-sweep:
     SIGSTOP, a link that stays open and says nothing, or SIGKILL, connections reset.
     The run stops, exits 3 and names the device it saw fail, in one line; no call
-    into the drivers holds it (measured: 3.0 s frozen, 2.1 s killed)."""
+    into the drivers holds it (measured: 2.5 s frozen, 1.75 s killed)."""
     emu = _RigEmulator(tmp_path)
     log = tmp_path / "run.jsonl"
     p = _run(emu.config, "clear_table", log)
@@ -278,8 +278,7 @@ def test_a_frozen_or_killed_controller_ends_the_run_with_exit_3(tmp_path: Path, 
             p.kill()
         if how == "frozen":
             emu.proc.send_signal(signal.SIGCONT)
-        emu.proc.kill()
-        emu.proc.wait(10)
+        emu.kill()
 
 
 @pytest.mark.parametrize(
