@@ -129,19 +129,12 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
 
 def calibrate_skin(config: Any, seconds: float, per_hour: float = 1.0) -> tuple[dict, dict]:
     """Record the pads at rest for ``seconds``; the JSON-ready result and the config updates."""
-    from hardware.airskin import UdpSkinReceiver
+    from bt_blind.cli_rig import record_skin
     from hardware.calibration import false_alarms_per_hour, pad_noise, propose_detector
 
     sc = config.skin
     names = [p.name for p in sc.pads]
-    receiver = UdpSkinReceiver(sc.host, sc.port, len(names), sender=sc.sender)
-    receiver.start()
-    try:
-        time.sleep(seconds)
-        frames = receiver.drain()
-        stats = receiver.stats()
-    finally:
-        receiver.close()
+    frames, stats = record_skin(config, seconds)
     if len(frames) < 10:
         raise RigFault(
             f"skin: {len(frames)} datagrams on udp {stats['address']} in {seconds:g} s "

@@ -36,7 +36,7 @@ from bt_blind.errors import EXIT_HARDWARE, EXIT_OK, ConfigError, UsageError
 from hardware.errors import HardwareInputError
 from hardware.interfaces import RigFault
 
-__all__ = ["register", "check_rig", "PARTS"]
+__all__ = ["register", "check_rig", "record_skin", "PARTS"]
 
 PARTS = ("skin", "gripper", "robot")
 
@@ -124,20 +124,26 @@ def check_rig(
     return out
 
 
-def _check_skin(config: Any, *, duration: float, timeout: float | None) -> dict:
+def record_skin(config: Any, seconds: float) -> tuple[list, dict]:
+    """Listen to the config's skin for ``seconds``: the frames received and the receiver's stats."""
     from hardware.airskin import UdpSkinReceiver
+
+    sc = config.skin
+    receiver = UdpSkinReceiver(sc.host, sc.port, len(sc.pads), sender=sc.sender)
+    receiver.start()
+    try:
+        time.sleep(seconds)
+        return receiver.drain(), receiver.stats()
+    finally:
+        receiver.close()
+
+
+def _check_skin(config: Any, *, duration: float, timeout: float | None) -> dict:
     from hardware.touch import TouchBank
 
     sc = config.skin
     names = [p.name for p in sc.pads]
-    receiver = UdpSkinReceiver(sc.host, sc.port, len(names), sender=sc.sender)
-    receiver.start()
-    try:
-        time.sleep(duration)
-        frames = receiver.drain()
-        stats = receiver.stats()
-    finally:
-        receiver.close()
+    frames, stats = record_skin(config, duration)
     if not frames:
         hint = (
             f"; {stats['malformed']} malformed: {stats['last_error']}" if stats["malformed"] else ""
