@@ -21,8 +21,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import random
 import statistics
 import subprocess
 import sys
@@ -30,18 +28,9 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
 
-
-def _config(tmp: Path) -> Path:
-    """configs/emulated.yaml on a loopback address and ports of this run's own."""
-    host = f"127.{random.randint(2, 250)}.{os.getpid() % 250 + 1}.{random.randint(2, 250)}"
-    port = random.randint(20000, 40000)
-    text = (ROOT / "configs" / "emulated.yaml").read_text()
-    text = text.replace("127.0.0.42", host).replace("port: 50100", f"port: {port}")
-    text = text.replace("port: 5020 ", f"port: {port + 1} ")
-    path = tmp / "emulated.yaml"
-    path.write_text(text)
-    return path
+from hardware.emulate import loopback_config  # noqa: E402
 
 
 def cycles_ms(log: Path) -> list[float]:
@@ -56,7 +45,7 @@ def cycles_ms(log: Path) -> list[float]:
 
 def measure(tree: str, seconds: float, delay: float, tmp: Path) -> dict:
     """One emulated run with Modbus replies delayed by ``delay`` s: its cycle statistics."""
-    config = _config(tmp)
+    config, _host = loopback_config(ROOT / "configs" / "emulated.yaml", tmp)
     emu = subprocess.Popen(
         [sys.executable, "-m", "bt_blind", "emulate", "--config", str(config)],
         stdin=subprocess.PIPE,

@@ -122,7 +122,7 @@ def run_observers(args: argparse.Namespace, out: TextIO) -> list[Any]:
 
 def _cmd_run(args: argparse.Namespace) -> int:
     from bt_blind.loader import load_tree
-    from bt_blind.rigs import load_scene, make_rig, parse_object
+    from bt_blind.rigs import make_rig, scene_of
     from bt_blind.runner import Runner
 
     out = sys.stdout
@@ -175,15 +175,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
                 file=sys.stderr,
                 flush=True,
             )
-    scene = None
-    if simulated and (args.scene or args.object):
-        import dataclasses
-
-        from bt_blind.rigs import _sim
-
-        scene = load_scene(args.scene) if args.scene else _sim().Scene.default()
-        if args.object:
-            scene = dataclasses.replace(scene, objects=[parse_object(o) for o in args.object])
+    scene = scene_of(args.scene, args.object) if simulated else None
     if getattr(args, "breakpoints", None):
         # A --break typo is a usage error before any rig starts.
         from bt_blind.viz.base import resolve_breakpoints

@@ -237,8 +237,7 @@ def calibrate_ft(config: Any, seconds: float, per_hour: float = 1.0) -> tuple[di
 
 def calibrate_table(config: Any, args: argparse.Namespace) -> tuple[dict, dict]:
     """Touch the table off at ``args.points`` points; the result and the config updates."""
-    from bt_blind.rigs import _sim, located, parse_object
-    from bt_blind.rigs import load_scene as load_scene_file
+    from bt_blind.rigs import located, scene_of
     from bt_blind.touchoff import (
         TouchOffError,
         TouchOffParams,
@@ -255,11 +254,7 @@ def calibrate_table(config: Any, args: argparse.Namespace) -> tuple[dict, dict]:
         raise UsageError(f"--depth must be in (0, 0.10] m (got {args.depth})")
     if (args.scene or args.object) and not args.dry_run:
         raise UsageError("--scene and --object apply to --dry-run only")
-    scene = None
-    if args.dry_run and (args.scene or args.object):
-        scene = load_scene_file(args.scene) if args.scene else _sim().Scene.default()
-        if args.object:
-            scene = dataclasses.replace(scene, objects=[parse_object(o) for o in args.object])
+    scene = scene_of(args.scene, args.object)
     params = TouchOffParams(depth=float(args.depth))
     lowered = dataclasses.replace(config, limits=touchoff_limits(config.limits, params.depth))
     ws = config.workspace

@@ -18,7 +18,15 @@ from typing import Any
 from bt_blind.errors import ConfigError, HardwareError, Location, SceneError, UsageError
 from hardware.errors import HardwareInputError, RigFault
 
-__all__ = ["make_rig", "RIG_KINDS", "sim_available", "load_scene", "parse_object", "located"]
+__all__ = [
+    "make_rig",
+    "RIG_KINDS",
+    "sim_available",
+    "load_scene",
+    "parse_object",
+    "scene_of",
+    "located",
+]
 
 RIG_KINDS = ("sim", "null", "real")
 
@@ -65,6 +73,17 @@ def parse_object(text: str) -> Any:
         return sim.parse_object_spec(text)
     except HardwareInputError as e:
         raise located(e, SceneError) from None
+
+
+def scene_of(scene: str | os.PathLike[str] | None, objects: list[str] | None) -> Any:
+    """The scene of ``--scene FILE`` and ``--object TYPE:X,Y[,YAW]...`` (the objects replace
+    the scene's, or the default scene's without a file); None when neither is given."""
+    if not scene and not objects:
+        return None
+    out = load_scene(scene) if scene else _sim().Scene.default()
+    if objects:
+        out = dataclasses.replace(out, objects=[parse_object(o) for o in objects])
+    return out
 
 
 def _limits(config: str | os.PathLike[str] | None) -> Any:

@@ -59,12 +59,12 @@ class TouchOffParams:
     "The guard is also at least this many standard deviations of the force at rest."
     rest_samples: int = 15
     "Control cycles of F/T readings at rest before each descent."
-    dt: float = 0.02
-    "Control cycle (s of rig time)."
     inset: float = 0.25
     "The points lie this fraction of the scan area in from its edges."
 
 
+#: The touch-offs' control cycle (s of rig time): the trees' 50 Hz.
+CYCLE = 0.02
 #: The margin (m) a guarded line keeps above the envelope's floor for its stop.
 STOP_MARGIN = 0.006
 
@@ -117,7 +117,7 @@ def _run(rig: Any, legs: list[Leg], budget: float, what: str) -> tuple[LegRunner
         if rig.clock.now() > deadline:
             rig.arm.stop()
             raise TouchOffError(f"{what}: not done in {budget:g} s of rig time")
-        rig.advance(TouchOffParams.dt)
+        rig.advance(CYCLE)
         outcome = runner.poll()
     if outcome is LegOutcome.ERROR:
         raise TouchOffError(f"{what}: {runner.error}")

@@ -28,9 +28,13 @@ ends, it serves on until SIGINT or SIGTERM.
 from __future__ import annotations
 
 import json
+import os
+import random
+import shutil
 import sys
 import threading
 import time
+from pathlib import Path
 from typing import Any, TextIO
 
 from hardware.airskin.udp import UdpSkinSender
@@ -39,7 +43,7 @@ from hardware.rig_config import RigConfig
 from hardware.ur.controller_emulator import ControllerEmulator, run_sim
 from hardware.ur.sim_robot import SimRobot
 
-__all__ = ["SimFingers", "SkinEmulator", "RigEmulator"]
+__all__ = ["SimFingers", "SkinEmulator", "RigEmulator", "loopback_config"]
 
 
 class SimFingers(RGRegisterModel):
@@ -225,3 +229,26 @@ def serve(
         emulator.close()
         print(f"truth: {json.dumps(truth)}", file=out, flush=True)
     return 0
+
+
+def loopback_config(source: str | Path, dest_dir: str | Path) -> tuple[Path, str]:
+    """A copy of the rig config ``source`` in ``dest_dir`` on a loopback address and ports
+    of its own: the robot, the Compute Box and the skin's sender at one random
+    127.x.y.z, the gripper and the skin on random unprivileged ports. Several
+    emulated rigs (and their clients) then run side by side on one machine; the
+    copy keeps the source's comments. Returns the copy's path and its address."""
+    from hardware.calibration import write_config
+
+    host = f"127.{random.randint(2, 250)}.{os.getpid() % 250 + 1}.{random.randint(2, 250)}"
+    port = random.randint(20000, 40000)
+    path = Path(dest_dir) / Path(source).name
+    shutil.copyfile(source, path)
+    write_config(
+        path,
+        {
+            "robot": {"ip": host},
+            "gripper": {"ip": host, "port": port + 1},
+            "skin": {"port": port, "sender": host},
+        },
+    )
+    return path, host

@@ -318,13 +318,13 @@ class RealRig:
         that does not answer costs one bound, not the sum of both (each is bounded:
         the arm's calls by the adapter, the gripper's by its Modbus timeout).
         """
-        gripper = threading.Thread(
-            target=_quietly, args=(self._stop_gripper,), name="real-rig-gripper-stop", daemon=True
-        )
-        with self._lock:
-            start = not self._gripper_stopping
+        with self._lock:  # one gripper stop at a time: a second would queue behind a mute link
+            gripper = None if self._gripper_stopping else threading.Thread(
+                target=_quietly, args=(self._stop_gripper,), name="real-rig-gripper-stop",
+                daemon=True,
+            )  # fmt: skip
             self._gripper_stopping = True
-        if start:  # one gripper stop at a time: a second would queue behind a mute link
+        if gripper is not None:
             gripper.start()
         decel = self.config.limits.stop_decel
         try:
@@ -339,7 +339,7 @@ class RealRig:
                     self.raw_arm.stop(decel)
             except Exception:
                 pass
-        if start:
+        if gripper is not None:
             gripper.join(self.config.gripper.timeout + 0.5)
         self._moving = False
 
@@ -479,9 +479,7 @@ def make_real_rig(
     :class:`~hardware.rig_config.RigConfig` already loaded (and maybe changed,
     as calibration changes its limits) may stand for the path.
     """
-    config = (
-        config_path if isinstance(config_path, RigConfig) else load_rig_config(config_path)
-    )
+    config = config_path if isinstance(config_path, RigConfig) else load_rig_config(config_path)
     if dry_run:
         from hardware.sim import Scene, SimRig
 

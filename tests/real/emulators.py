@@ -85,14 +85,9 @@ ROOT = Path(__file__).resolve().parents[2]
 
 def emulated_config(tmp_path: Path) -> tuple[Path, str]:
     """A copy of configs/emulated.yaml on a loopback address and ports of this test's own."""
-    host = f"127.{random.randint(2, 250)}.{os.getpid() % 250 + 1}.{random.randint(2, 250)}"
-    port = random.randint(20000, 40000)
-    text = (ROOT / "configs" / "emulated.yaml").read_text()
-    text = text.replace("127.0.0.42", host).replace("port: 50100", f"port: {port}")
-    text = text.replace("port: 5020 ", f"port: {port + 1} ")
-    path = tmp_path / "emulated.yaml"
-    path.write_text(text)
-    return path, host
+    from hardware.emulate import loopback_config
+
+    return loopback_config(ROOT / "configs" / "emulated.yaml", tmp_path)
 
 
 #: Held while a whole emulated rig runs: one at a time on this machine. Two real-time
