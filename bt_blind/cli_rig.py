@@ -238,6 +238,7 @@ def _check_robot(config: Any, *, duration: float, timeout: float | None) -> dict
             "protective_stop": bool(receive.isProtectiveStopped()),
             "emergency_stop": bool(receive.isEmergencyStopped()),
             "speed_slider": round(float(receive.getTargetSpeedFraction()), 3),
+            "payload_kg": round(float(receive.getPayload()), 3),
         }
     finally:
         receive.disconnect()

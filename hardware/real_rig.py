@@ -44,6 +44,11 @@ from hardware.safety import Envelope, tool_matrix
 __all__ = ["RealRig", "DryRunRig", "make_real_rig", "envelope_for"]
 
 
+#: How far (kg) the controller's payload may be from ``robot.payload`` before the rig stops:
+#: the controller reports back the value it was given, so any larger gap is another payload.
+PAYLOAD_TOLERANCE = 0.05
+
+
 def envelope_for(config: RigConfig) -> Envelope:
     """The safety envelope of a rig config: its limits over its tool, its pads and the gripper."""
     return Envelope(
@@ -212,6 +217,7 @@ class RealRig:
                 watchdog_hz=rc.watchdog_hz,
                 state_timeout=rc.state_timeout,
                 tcp_tolerance=rc.tcp_tolerance,
+                payload_tolerance=PAYLOAD_TOLERANCE,
             )
             ft = URForceTorque(receive, arm.control)  # the arm's lock on the control interface
             skin = AirskinSkin(

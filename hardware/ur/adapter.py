@@ -229,6 +229,11 @@ def _call(what: str, fn: Any, *args: Any) -> Any:
         raise RigFault(f"UR: {what} failed: {exc}") from None
 
 
+#: Checks in a row (control cycles) a payload mismatch must last before :meth:`URArm.health`
+#: reports it.
+PAYLOAD_CYCLES = 3
+
+
 class URArm:
     """:class:`~hardware.interfaces.Arm` on ur_rtde's interfaces (or a stand-in with the same signatures).
 
@@ -246,7 +251,11 @@ class URArm:
     ``tcp_tolerance`` (m): :meth:`health` reports a controller whose actual TCP is
     farther than that from the forward kinematics of its actual joints with
     ``tcp_offset``: a program that restarted with the installation's TCP would put
-    the flange where the fingertips were meant to be.
+    the flange where the fingertips were meant to be. ``payload_tolerance`` (kg):
+    :meth:`health` reports a controller whose payload (RTDE's ``payload`` output)
+    differs from ``payload`` by more than that on :data:`PAYLOAD_CYCLES` checks
+    in a row: a program that restarted (ur_rtde's own reconnects included) starts
+    with the installation's payload, and without the RTDE watchdog.
     """
 
     def __init__(
@@ -263,10 +272,13 @@ class URArm:
         start_timeout: float = 1.0,
         state_timeout: float | None = None,
         tcp_tolerance: float | None = None,
+        payload_tolerance: float | None = None,
     ) -> None:
         self.control = serialized(control)
         self.state_timeout = state_timeout
         self.tcp_tolerance = tcp_tolerance
+        self.payload_tolerance = payload_tolerance
+        self._payload_off = 0  # checks in a row with the controller's payload not ours
         self._stamp: float | None = None  # the RTDE timestamp last seen advancing
         self._stamp_at = 0.0  # when (this clock)
         self.receive = receive
@@ -321,7 +333,7 @@ class URArm:
             mode = int(self.receive.getSafetyMode())
             if mode not in (1, 2):
                 return f"the robot's safety mode is '{_SAFETY_MODES.get(mode, mode)}'"
-            stale = self._stale() or self._tcp_mismatch()
+            stale = self._stale() or self._tcp_mismatch() or self._payload_mismatch()
             if stale is not None:
                 return stale
             if not self.control.isProgramRunning():
@@ -364,6 +376,23 @@ class URArm:
                 "is not the config's (a program restarted with the installation's TCP?)"
             )
         return None
+
+    def _payload_mismatch(self) -> str | None:
+        """Why the controller's payload is not the config's, or None."""
+        if self.payload_tolerance is None or self.payload is None:
+            return None
+        got = float(self.receive.getPayload())
+        if abs(got - self.payload) <= self.payload_tolerance:
+            self._payload_off = 0
+            return None
+        self._payload_off += 1
+        if self._payload_off < PAYLOAD_CYCLES:
+            return None  # a state from before our setPayload may still be in flight
+        return (
+            f"the controller's payload is {got:.2f} kg, not the config's {self.payload:.2f} kg: "
+            "its control program restarted with the installation's (and without the RTDE "
+            "watchdog)"
+        )
 
     @property
     def link_dead(self) -> str | None:

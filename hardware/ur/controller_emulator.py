@@ -136,6 +136,9 @@ class ControllerState:
     qd: tuple[float, ...] = (0.0,) * 6
     tcp_pose: tuple[float, ...] = (0.0,) * 6
     tcp_force: tuple[float, ...] = (0.0,) * 6
+    #: The active TCP offset (a UR pose) and payload (kg): the program's, else the installation's.
+    tcp_offset: tuple[float, ...] = INSTALLATION_TCP
+    payload: float = INSTALLATION_PAYLOAD
     started: float = field(default_factory=time.monotonic)
     registers: dict[str, Any] = field(default_factory=dict)
     #: when each input register was last written by a client (monotonic s): the RTDE watchdog's view
@@ -153,6 +156,8 @@ class ControllerState:
                 "qd": self.qd,
                 "tcp_pose": self.tcp_pose,
                 "tcp_force": self.tcp_force,
+                "tcp_offset": self.tcp_offset,
+                "payload": self.payload,
             }
 
     def values(self, names: list[str], types: list[str]) -> list[Any]:
@@ -183,7 +188,7 @@ class ControllerState:
             "target_speed_fraction": self.speed_fraction,
             "actual_main_voltage": 48.0,
             "actual_robot_voltage": 48.0,
-            "payload": 1.25,
+            "payload": self.payload,
         }
 
     def _value(self, known: dict[str, Any], name: str, kind: str) -> Any:
@@ -643,6 +648,8 @@ def _sample_sim(rig: Any, state: ControllerState, robot: Any = None) -> None:
     force = tuple(float(v) for v in (*w.force, *w.torque))
     with state.lock:
         state.q, state.qd, state.tcp_pose, state.tcp_force = q, qd, pose, force
+        if robot is not None:
+            state.tcp_offset, state.payload = tuple(robot.tcp_offset()), robot.payload[0]
 
 
 def run_sim(

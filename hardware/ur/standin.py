@@ -318,6 +318,10 @@ class StandInReceive:
         self._r.update()
         return [float(v) for v in self._r.q]
 
+    def getPayload(self) -> float:
+        """The active payload mass (kg; 0 until set)."""
+        return float(self._r.payload or 0.0)
+
     def getTimestamp(self) -> float:
         """The controller's time of the latest state (s); it stops while frozen."""
         return self._r.time_fn() if self._r.streaming else self._r._frozen_stamp

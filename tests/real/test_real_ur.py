@@ -418,3 +418,18 @@ def test_a_stop_from_another_thread_never_races_the_control_loop() -> None:
 
     _race(racy, loop, lambda: arm.stop(3.0))
     assert racy.calls > 600 and racy.overlaps == 0
+
+
+def test_a_payload_that_is_not_the_configs_is_reported_after_three_checks(
+    robot: StandInRobot, clock: StepClock
+) -> None:
+    """A restarted program has the installation's payload (here none): the controller's
+    payload output then differs from the config's, and health says so once it lasted
+    three checks (one state from before setPayload may still be in flight)."""
+    arm = URArm(robot.control, robot.receive, clock=clock, payload=1.25, payload_tolerance=0.05)
+    assert robot.payload == 1.25 and arm.health() is None
+    robot.payload = 0.0  # what a restarted program reports
+    assert arm.health() is None and arm.health() is None
+    assert re.search(r"payload is 0\.00 kg, not the config's 1\.25 kg: .* restarted", arm.health())
+    robot.payload = 1.25
+    assert arm.health() is None

@@ -199,11 +199,25 @@ def test_the_control_interface_refuses_a_robot_in_local_control(
         rtde_control.RTDEControlInterface(ur_emulator.host, 125.0)
 
 
+def _eventually(check: Any, within: float = 5.0) -> bool:
+    """Whether ``check()`` comes true within ``within`` s of wall time (a generous bound on
+    an event: the next published state), polling."""
+    deadline = time.monotonic() + within
+    while not check():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.01)
+    return True
+
+
 def test_a_new_program_starts_with_the_installations_tcp(ur_emulator: URControllerProcess) -> None:
-    """A client's setTcp lasts as long as its program: a new control script (a reconnect
-    uploads one) starts from the installation's TCP, the flange, until it is set again."""
+    """A client's setTcp and setPayload last as long as its program: a new control script
+    (a reconnect uploads one) starts from the installation's TCP, the flange, and its
+    payload, none, until they are set again; RTDE's ``payload`` output says which."""
     control, receive = _connect(ur_emulator.host)
     try:
+        assert control.setPayload(1.25, [])
+        assert _eventually(lambda: receive.getPayload() == 1.25)
         assert control.setTcp(TCP)
         time.sleep(0.05)  # the next state published
         flange = kin.fk(np.array(receive.getActualQ()))
@@ -211,6 +225,7 @@ def test_a_new_program_starts_with_the_installations_tcp(ur_emulator: URControll
         assert np.allclose(tcp, flange @ ur_pose_matrix(TCP), atol=1e-6)
         control.disconnect()
         control = rtde_control.RTDEControlInterface(ur_emulator.host, 125.0)  # a new program
+        assert _eventually(lambda: receive.getPayload() == 0.0)
         time.sleep(0.05)
         flange = kin.fk(np.array(receive.getActualQ()))
         assert np.allclose(ur_pose_matrix(receive.getActualTCPPose()), flange, atol=1e-6)
