@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass, replace
+from functools import partial
 
 import numpy as np
 
@@ -41,7 +42,7 @@ from behaviours.motion import (
 )
 from behaviours.probe_plan import ProbeKind
 from behaviours.run_memory import MEMORY_PORT, memory_of
-from bt_blind.behaviour import BlindBehaviour, Port, Status
+from bt_blind.behaviour import BlindBehaviour, Pending, Port, Status
 from hardware.interfaces import Footprint, Pose
 
 __all__ = [
@@ -621,7 +622,14 @@ class PlanProbeRound(BlindBehaviour):
                 s.guess, s.d1, [90.0, -90.0, 180.0], kind, p.standoff + 0.05, p.overrun
             )
         elif kind is ProbeKind.ROUND2:
-            fit = sf.fit_circle(s.records, g.half_width, g.half_depth, extra_parts=g.extra)
+            fit = self.off_loop(
+                partial(sf.fit_circle, extra_parts=g.extra),
+                list(s.records),
+                g.half_width,
+                g.half_depth,
+            )
+            if fit is Pending.PENDING:
+                return Status.RUNNING
             guess = s.guess if s.guess is not None else np.asarray(s.first[0].stop)
             c1 = fit.shape.c if fit is not None else guess
             if np.linalg.norm(c1 - guess) > 0.1:
@@ -631,7 +639,15 @@ class PlanProbeRound(BlindBehaviour):
                 c1, s.d1, [45.0, 135.0, -45.0, -135.0], kind, p.standoff, p.overrun
             )
         else:
-            fit = sf.fit_shape(s.records, g.half_width, g.half_depth, extra_parts=g.extra)
+            fit = self.off_loop(
+                partial(sf.fit_shape, extra_parts=g.extra),
+                list(s.records),
+                g.half_width,
+                g.half_depth,
+            )
+            if fit is Pending.PENDING:
+                self.feedback_message = "fitting the shape (off the control loop)"
+                return Status.RUNNING
             if fit is None or fit.rms <= p.refine_rms:
                 self.feedback_message = "fit good enough: no third round"
                 return Status.SUCCESS
@@ -745,15 +761,22 @@ class FitOutline(BlindBehaviour):
         s = _session(self)
         if s is None:
             return self.fail("no probe session (PlanSearchLines runs first)")
-        fit, notes = pp.trimmed_fit(
-            s.records,
+        answer = self.off_loop(
+            partial(
+                pp.trimmed_fit,
+                refine_rms=p.refine_rms,
+                max_length=p.max_length,
+                max_dropped=p.max_dropped,
+                cluster_radius=p.cluster_radius,
+            ),
+            list(s.records),
             s.first[0] if s.first is not None else None,
             s.geometry,
-            refine_rms=p.refine_rms,
-            max_length=p.max_length,
-            max_dropped=p.max_dropped,
-            cluster_radius=p.cluster_radius,
         )
+        if answer is Pending.PENDING:
+            self.feedback_message = "fitting the outline (off the control loop)"
+            return Status.RUNNING
+        fit, notes = answer
         notes = s.notes + notes
         if fit is None:
             return self.fail(f"only {s.hits} probe contacts: cannot fit the object's outline")

@@ -32,8 +32,11 @@ Example::
 
 from __future__ import annotations
 
+import concurrent.futures
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from enum import Enum
+from typing import Any, ClassVar, TypeVar
 
 import py_trees
 from py_trees.common import Access, Status
@@ -42,7 +45,9 @@ from bt_blind.errors import SetupError
 from bt_blind.events import Event, EventLog
 from bt_blind.rigview import RigView
 
-__all__ = ["Port", "NoParams", "BlindBehaviour", "Status"]
+__all__ = ["Port", "NoParams", "BlindBehaviour", "Status", "Pending"]
+
+T = TypeVar("T")
 
 _MISSING = object()
 
@@ -65,6 +70,16 @@ class Port:
 @dataclass(frozen=True)
 class NoParams:
     """A behaviour without parameters."""
+
+
+class Pending(Enum):
+    """What :meth:`BlindBehaviour.off_loop` returns while its computation runs."""
+
+    PENDING = "pending"
+
+
+#: The one thread that runs planners off the tick loop on a real-time rig.
+_PLANNER = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="bt-planner")
 
 
 class BlindBehaviour(py_trees.behaviour.Behaviour):
@@ -100,6 +115,7 @@ class BlindBehaviour(py_trees.behaviour.Behaviour):
             self.bb.register_key(key=self.keys[port_name], access=Access.READ)
         self.rig: Any = None
         self.events: EventLog | None = None
+        self._off_loop: concurrent.futures.Future | None = None
 
     # ------------------------------------------------------------------ lifecycle
 
@@ -164,6 +180,28 @@ class BlindBehaviour(py_trees.behaviour.Behaviour):
         """Record an event (``skin_contact``, ``failure``, ...) at the current rig time."""
         if self.events is not None:
             self.events.emit(Event(self.now(), kind, self.name, message, data))
+
+    def off_loop(self, fn: Callable[..., T], *args: Any) -> T | Pending:
+        """``fn(*args)``, a pure planner, without holding the control loop.
+
+        On a rig in rig time (the simulation) it runs at once: the clock waits
+        for it and the run is what it always was. On a real-time rig it runs on
+        the planner thread and this returns :attr:`Pending.PENDING` each tick
+        until its answer is there (the behaviour returns RUNNING meanwhile), so
+        no tick holds the loop that kicks the controller's watchdog. A
+        computation left by an interrupted activation is dropped: the arguments
+        are taken when it starts, and an update after a tick that did not end
+        RUNNING starts afresh.
+        """
+        if not getattr(self.rig, "realtime", False):
+            return fn(*args)
+        if self._off_loop is None or self.status != Status.RUNNING:
+            self._off_loop = _PLANNER.submit(fn, *args)
+            return Pending.PENDING
+        if not self._off_loop.done():
+            return Pending.PENDING
+        future, self._off_loop = self._off_loop, None
+        return future.result()
 
     def fail(self, reason: str, **data: Any) -> Status:
         """Emit a ``failure`` event with ``reason`` and return FAILURE: every failure path's exit."""

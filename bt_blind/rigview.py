@@ -68,13 +68,15 @@ class PartView:
 
 class RigView:
     """The rig as behaviours see it: ``name``, ``clock``, ``arm``, ``skin``, ``ft``,
-    ``gripper`` (each None where the rig has none) and ``workspace``."""
+    ``gripper`` (each None where the rig has none), ``workspace``, and ``realtime``
+    (whether its clock is the wall's: the real rig, whose control loop must not wait)."""
 
-    __slots__ = ("name", "clock", "arm", "skin", "ft", "gripper", "workspace")
+    __slots__ = ("name", "clock", "arm", "skin", "ft", "gripper", "workspace", "realtime")
 
     def __init__(self, rig: Any) -> None:
         """A view of ``rig``; a view of a view is the same view's parts."""
         self.name = getattr(rig, "name", type(rig).__name__)
+        self.realtime = bool(getattr(rig, "realtime", False))
         self.workspace = getattr(rig, "workspace", None)
         for part in ("clock", "arm", "skin", "ft", "gripper"):
             obj = getattr(rig, part, None)

@@ -99,6 +99,9 @@ class RealRig:
     """
 
     name = "real"
+    #: Its clock is the wall's: a tick that waits holds the control loop (and the
+    #: controller's watchdog), so behaviours plan off the tick loop here.
+    realtime = True
 
     def __init__(
         self,

@@ -40,6 +40,7 @@ import numpy as np
 from hardware import kinematics as kin
 from hardware.body import BodyModel, Zone
 from hardware.interfaces import Pose, quat_slerp
+from hardware.line_path import line_path
 
 __all__ = [
     "SafetyLimits",
@@ -70,6 +71,7 @@ class LimitKind(str, Enum):
     SPEED = "speed"
     ACCEL = "accel"
     JOINTS = "joints"
+    PATH = "path"
     NONFINITE = "nonfinite"
     FORCE = "force"
 
@@ -324,6 +326,9 @@ class Envelope:
             )
         if self.tool is None or q0 is None:
             return None
+        followed = line_path(q0, target.xyz, target.q, self.tool, self.tool_inv)
+        if isinstance(followed, str):  # the arm would refuse it, or stop its program
+            return LimitKind.PATH, followed
         path = self.line_configs(q0, target)
         if isinstance(path, str):
             return None  # the arm itself cannot follow the line and says so

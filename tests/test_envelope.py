@@ -40,7 +40,12 @@ def test_the_shipped_trees_pass_the_real_robots_dry_run(capsys, tree: str) -> No
     safety = result["info"]["safety"]
     assert rc == 0 and result["status"] == "SUCCESS", result["reason"]
     assert result["objects_in_bin"] == 1 == result["objects_total"]
-    assert safety["commands_refused"] == 0, safety["violations"]
+    # No limit of the envelope is broken. A line the arm cannot follow (kind "path": out of
+    # reach, a singularity) is refused here too since the envelope took over the arm's
+    # rule; before, the arm refused it and this count did not see it. The plus tree's
+    # fallbacks meet such lines and recover (the run must still succeed, above).
+    broken = [v for v in safety["violations"] if v["kind"] != "path"]
+    assert broken == [], broken
     assert safety["commands_checked"] > 20  # every motion went through the layer
 
 
@@ -221,3 +226,19 @@ def test_a_run_at_half_speed_takes_longer_and_says_so(
 def test_a_speed_scale_out_of_range_is_a_usage_error(capsys, scale: str) -> None:
     assert main(["run", "examples/hello", "--rig", "sim", "--speed-scale", scale]) == 2
     assert "--speed-scale must be in [0.1, 1]" in capsys.readouterr().err
+
+
+def test_a_line_the_arm_cannot_follow_is_refused_by_the_envelope_first() -> None:
+    """The controller stops its program on a ``movel`` it cannot follow (a singularity, a
+    line out of reach); the envelope refuses it first, by the rule the simulated arm moves
+    by (hardware.line_path), so on every rig the tree sees a refusal it can recover from."""
+    arm = RecordingArm()
+    safe = SafeArm(arm, envelope=ENVELOPE)
+    far = Pose(np.array([1.3, 1.2, 0.5]), np.array(DOWN))  # in the cell, out of the arm's reach
+    cid = safe.move_linear(far, 0.1, 0.5)
+    assert arm.sent == []  # nothing reached the arm
+    m = safe.motion()
+    assert m.command_id == cid and not m.moving
+    assert "is unreachable (no IK solution" in m.error
+    (v,) = safe.violations
+    assert v.kind.value == "path"

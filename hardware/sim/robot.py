@@ -29,6 +29,7 @@ import numpy as np
 
 from hardware import kinematics as kin
 from hardware.interfaces import MotionState, Pose
+from hardware.line_path import line_path
 from hardware.sim.robot_model import (
     ARM_LINKS,
     FINGER_JOINTS,
@@ -39,7 +40,6 @@ from hardware.sim.robot_model import (
     RobotModel,
     build_robot,
 )
-from hardware.transforms import quat_to_matrix
 
 __all__ = [
     "ARM_LINKS",
@@ -53,17 +53,9 @@ __all__ = [
     "SimArm",
 ]
 
-# Linear speed of the set-point per radian for pure rotations (UR-like: 0.1 m/s ~ 1 rad/s).
-ROT_RADIUS = 0.1
-KNOT_SPACING = 0.01
-# Finer knots tried (halving the spacing each time) when a joint jumps between knots.
-KNOT_REFINEMENTS = 3
-MAX_KNOTS = 2000
 MAX_TCP_SPEED = 1.5
 MAX_TCP_ACCEL = 10.0
 MAX_JOINT_ACCEL = 10.0
-# Largest joint change between two knots before the path counts as crossing a singularity.
-MAX_KNOT_JUMP = 0.35
 # Tracking error (rad) beyond which the arm is considered blocked.
 BLOCKED_ERROR = 0.25
 # After the set-point reaches the end of its path the command stays "moving" until every
@@ -71,19 +63,6 @@ BLOCKED_ERROR = 0.25
 # ends with an error: the arm was held back (by an object, the table) short of its target.
 SETTLE_TOL = 0.02
 SETTLE_TIMEOUT = 0.5
-
-
-def _slerp_matrices(q0: np.ndarray, q1: np.ndarray, f: np.ndarray) -> np.ndarray:
-    """Rotation matrices (n, 3, 3) along the slerp from ``q0`` to ``q1`` at fractions ``f``."""
-    dot = float(np.clip(np.dot(q0, q1), -1.0, 1.0))
-    theta = math.acos(dot)
-    if theta < 1e-6:
-        q = np.repeat(q0[None, :], len(f), axis=0)
-    else:
-        s = math.sin(theta)
-        q = (np.sin((1 - f) * theta) / s)[:, None] * q0 + (np.sin(f * theta) / s)[:, None] * q1
-    q = q / np.linalg.norm(q, axis=1, keepdims=True)
-    return quat_to_matrix(q)
 
 
 # --------------------------------------------------------------------------- profiles
@@ -270,76 +249,7 @@ class SimArm:
 
     def _plan_linear(self, target: Pose, q0: np.ndarray) -> tuple[np.ndarray, float, float] | str:
         """Knots (n, 6), knot spacing and path length for a straight TCP line, or why not."""
-        F0 = kin.fk(q0)
-        T0 = F0 @ TOOL
-        p0, quat0 = kin.matrix_to_pose(T0)
-        p1 = target.xyz
-        quat1 = target.q / np.linalg.norm(target.q)
-        if np.dot(quat0, quat1) < 0:
-            quat1 = -quat1
-        lin = float(np.linalg.norm(p1 - p0))
-        ang = 2.0 * math.acos(min(1.0, abs(float(np.dot(quat0, quat1)))))
-        L = max(lin, ang * ROT_RADIUS)
-        where = tuple(round(float(v), 3) for v in p1)
-        q_end = kin.ik(kin.pose_to_matrix(p1, quat1) @ TOOL_INV, q_near=q0)
-        if q_end is None:
-            return f"target {where} is unreachable (no IK solution within the joint limits)"
-        if L < 1e-6:
-            return np.stack([q0, q0]), 1.0, 0.0
-        spacing, last_jump = KNOT_SPACING, math.inf
-        for _ in range(KNOT_REFINEMENTS + 1):
-            res = self._knots(p0, quat0, p1, quat1, q0, L, spacing)
-            if isinstance(res, float):
-                return f"the line to {where} leaves the reachable workspace at {100 * res:.0f} % of the way"
-            knots, jump, at = res
-            if jump <= MAX_KNOT_JUMP:
-                return knots, L / (len(knots) - 1), L
-            if jump > 0.7 * last_jump:
-                break  # the jump does not shrink with the spacing: not a smooth path
-            last_jump = jump
-            spacing /= 2.0
-        # Near a wrist singularity some joints turn fast but continuously: finer knots show
-        # it (the jump halves with the spacing). A jump that stays is a singularity crossing.
-        return (
-            f"the line to {where} passes through a singularity at {100 * at:.0f} % "
-            f"of the way (a joint would jump {jump:.2f} rad)"
-        )
-
-    def _knots(
-        self,
-        p0: np.ndarray,
-        quat0: np.ndarray,
-        p1: np.ndarray,
-        quat1: np.ndarray,
-        q0: np.ndarray,
-        L: float,
-        spacing: float,
-    ) -> tuple[np.ndarray, float, float] | float:
-        """IK at knots ``spacing`` apart along the line: (knots, largest joint jump, where).
-
-        A float instead is the path fraction where the line leaves the workspace.
-        """
-        n = int(min(MAX_KNOTS, max(2, math.ceil(L / spacing)))) + 1
-        f = np.linspace(0.0, 1.0, n)
-        pos = p0 + f[:, None] * (p1 - p0)
-        R = _slerp_matrices(quat0, quat1, f)
-        knots = np.empty((n, 6))
-        knots[0] = q0
-        q_prev = q0
-        T = np.eye(4)
-        worst, at = 0.0, 0.0
-        for i in range(1, n):
-            T[:3, :3] = R[i]
-            T[:3, 3] = pos[i]
-            q = kin.ik(T @ TOOL_INV, q_near=q_prev)
-            if q is None:
-                return float(f[i])
-            jump = float(np.max(np.abs(q - q_prev)))
-            if jump > worst:
-                worst, at = jump, float(f[i])
-            knots[i] = q
-            q_prev = q
-        return knots, worst, at
+        return line_path(q0, target.xyz, target.q, TOOL, TOOL_INV)
 
     def move_linear(self, target: Pose, speed: float, accel: float) -> int:
         """Start a straight-line TCP motion to ``target``; returns the command id. Never blocks."""
