@@ -11,6 +11,7 @@ code 2 for a bad config or scene, 3 when an address cannot be bound.
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 from pathlib import Path
 from typing import Any
@@ -45,6 +46,13 @@ def register(subparsers: Any) -> None:
         metavar="TYPE:X,Y[,YAW]",
         help="an object to place (repeatable)",
     )
+    p.add_argument(
+        "--polyscope",
+        default=None,
+        metavar="X.Y",
+        help="the PolyScope version the controller reports (default 5.11; before 5.10 its "
+        "script has no get_inverse_kin_has_solution)",
+    )
     p.set_defaults(func=_cmd_emulate)
 
 
@@ -72,9 +80,17 @@ def _cmd_emulate(args: argparse.Namespace) -> int:
         raise located(e, ConfigError) from None
     except ValueError as e:
         raise UsageError(f"--object: {e}") from None
+    version = None
+    if args.polyscope is not None:
+        m = re.fullmatch(r"(\d+)\.(\d+)(?:\.(\d+))?", args.polyscope.strip())
+        if m is None or int(m[1]) != 5:
+            raise UsageError(
+                f"--polyscope expects a PolyScope 5 version like 5.9 (got {args.polyscope!r})"
+            )
+        version = (5, int(m[2]), int(m[3] or 0), 0)
     rig = SimRig(scene, limits=None)  # the robot itself: the safety envelope is the client's
     try:
-        emulator = RigEmulator(config, rig)
+        emulator = RigEmulator(config, rig, version=version)
     except OSError as e:
         rig.close()
         print(f"bt-blind emulate: cannot bind the config's addresses: {e}", file=sys.stderr)

@@ -14,8 +14,7 @@ Nothing moves. For each part, with bounded timeouts:
 Each part is also checked for readiness, every miss named under ``problems``:
 the robot in RUNNING mode, safety mode NORMAL, neither protective- nor
 emergency-stopped, the speed slider at 100 %, in remote control (the dashboard
-server) and on PolyScope 5.10 or newer (the inverse-kinematics query the arm
-adapter relies on); the gripper's safety bits clear; the skin's ``sender`` set
+server) and on PolyScope 5 (the e-Series'); the gripper's safety bits clear; the skin's ``sender`` set
 and its fault flag clear.
 
 A part that fails does not stop the others. Exit code 0 when every checked
@@ -253,8 +252,8 @@ _ROBOT_MODES = {-1: "NO_CONTROLLER", 0: "DISCONNECTED", 1: "CONFIRM_SAFETY", 2: 
 _SAFETY_MODES = {1: "NORMAL", 2: "REDUCED", 3: "PROTECTIVE_STOP", 4: "RECOVERY",
                  5: "SAFEGUARD_STOP", 6: "SYSTEM_EMERGENCY_STOP", 7: "ROBOT_EMERGENCY_STOP",
                  8: "VIOLATION", 9: "FAULT"}  # fmt: skip
-#: The oldest PolyScope whose control script answers getInverseKinematicsHasSolution.
-MIN_POLYSCOPE = (5, 10)
+#: The oldest PolyScope ur_rtde's control script runs on for an e-Series arm.
+MIN_POLYSCOPE = (5, 0)
 
 
 def _dashboard(ip: str, timeout: float) -> dict:
@@ -309,8 +308,8 @@ def robot_problems(data: dict) -> list[str]:
             out.append(f"unknown PolyScope version {data.get('polyscope')!r}")
         elif (int(version[1]), int(version[2])) < MIN_POLYSCOPE:
             out.append(
-                f"PolyScope {version[1]}.{version[2]}: the arm adapter's reachability query "
-                "(getInverseKinematicsHasSolution) needs 5.10 or newer"
+                f"PolyScope {version[1]}.{version[2]}: the e-Series' PolyScope 5 is needed "
+                "(ur_rtde's control script for a UR10e)"
             )
     return out
 

@@ -115,13 +115,19 @@ class SkinEmulator:
 class RigEmulator:
     """The three devices of a rig config, emulated over one simulated rig."""
 
-    def __init__(self, config: RigConfig, rig: Any) -> None:
-        """Bind every server to the config's addresses (OSError when one is taken)."""
+    def __init__(
+        self, config: RigConfig, rig: Any, *, version: tuple[int, int, int, int] | None = None
+    ) -> None:
+        """Bind every server to the config's addresses (OSError when one is taken).
+
+        ``version``: the PolyScope version the controller reports (default 5.11).
+        """
         self.config = config
         self.rig = rig
         self.stop = threading.Event()
         self.lock = threading.Lock()  # PyBullet is not thread-safe: one user of the rig at a time
-        self.ur = ControllerEmulator(config.robot.ip, robot=SimRobot(rig, self.lock))
+        extra = {} if version is None else {"version": version}
+        self.ur = ControllerEmulator(config.robot.ip, robot=SimRobot(rig, self.lock), **extra)
         g = config.gripper
         model = SimFingers(rig, self.lock, g.model)
         self.rg = RGSimServer(host=g.ip, port=g.port, unit=g.unit, model=model)

@@ -284,6 +284,10 @@ class URArm:
         self.receive = receive
         self.clock = clock or WallClock()
         self.tcp_offset = list(tcp_offset) if tcp_offset is not None else None
+        self._tool_inv: np.ndarray | None = None
+        if self.tcp_offset is not None:
+            tool = Pose.from_ur(self.tcp_offset)
+            self._tool_inv = np.linalg.inv(kin.pose_to_matrix(tool.xyz, tool.q))
         self.payload = payload
         self.watchdog_hz = watchdog_hz
         self.position_tolerance = position_tolerance
@@ -431,7 +435,16 @@ class URArm:
         return np.asarray(_call("getActualQ", self.receive.getActualQ), dtype=float)
 
     def reachable(self, target: Pose) -> bool:
-        """Whether the controller's inverse kinematics has a solution for ``target``."""
+        """Whether ``target`` has an inverse-kinematics solution near the present joints.
+
+        With ``tcp_offset`` known the UR10e's kinematics answer here, as the safety
+        envelope's line check does, with no controller round trip (a planner asks
+        about dozens of candidates); without it the controller's
+        ``getInverseKinematicsHasSolution`` (PolyScope 5.10 or newer) answers.
+        """
+        if self._tool_inv is not None:
+            T = kin.pose_to_matrix(target.xyz, target.q) @ self._tool_inv
+            return kin.ik(T, q_near=np.asarray(self.joint_positions(), dtype=float)) is not None
         q = list(map(float, self.joint_positions()))
         return bool(
             _call(

@@ -166,8 +166,10 @@ class ControlScript:
         input_stamp: Callable[[str], float | None] | None = None,
         on_end: Callable[[str], None] | None = None,
         clock: Callable[[], float] = time.monotonic,
+        has_ik_solution: bool = True,
     ) -> None:
         self.registers = registers
+        self.has_ik_solution = has_ik_solution  # get_inverse_kin_has_solution: PolyScope 5.10+
         self.lock = lock
         self.robot = robot
         self.offset = int(offset)
@@ -310,6 +312,13 @@ class ControlScript:
                 Command.GET_INVERSE_KINEMATICS_ARGS,
                 Command.GET_INVERSE_KINEMATICS_HAS_SOLUTION_ARGS,
             )
+            asks_solution = cmd in (
+                Command.GET_INVERSE_KINEMATICS_HAS_SOLUTION_ARGS,
+                Command.GET_INVERSE_KINEMATICS_HAS_SOLUTION_DEFAULT,
+            )
+            if asks_solution and not self.has_ik_solution:
+                self.end("get_inverse_kin_has_solution is not defined before PolyScope 5.10")
+                return
             pose = self._in_doubles(0, 6)
             q = r.inverse_kinematics(pose, self._in_doubles(6, 6) if with_args else None)
             if cmd in (

@@ -222,13 +222,17 @@ class ControllerEmulator:
         robot: ScriptRobot | None = None,
         *,
         force_limit: float = FORCE_LIMIT,
+        version: tuple[int, int, int, int] = CONTROLLER_VERSION,
     ) -> None:
         """Bind the servers (OSError if the ports are taken on ``host``).
 
         ``robot`` is the arm ur_rtde's control script commands; without one the
         script port accepts the script but the program does not start.
+        ``version`` is the PolyScope version reported (RTDE and dashboard); before
+        5.10 the script has no ``get_inverse_kin_has_solution``.
         """
         self.host = host
+        self.version = tuple(int(v) for v in version)
         self.state = state or ControllerState()
         self.robot = robot
         self.force_limit = float(force_limit)
@@ -399,7 +403,7 @@ class ControllerEmulator:
                 (version,) = struct.unpack(">H", body[:2])
                 reply(kind, bytes([1 if version in (1, 2) else 0]))
             elif kind == rw.Package.GET_URCONTROL_VERSION:
-                reply(kind, struct.pack(">IIII", *CONTROLLER_VERSION))
+                reply(kind, struct.pack(">IIII", *self.version))
             elif kind == rw.Package.CONTROL_PACKAGE_SETUP_OUTPUTS:
                 (hz,) = struct.unpack(">d", body[:8])
                 names = [n for n in body[8:].decode().split(",") if n]
@@ -512,6 +516,7 @@ class ControllerEmulator:
             offset=register_offset(text),
             input_stamp=self.state.stamps.get,
             on_end=self._program_ended,
+            has_ik_solution=self.version[:2] >= (5, 10),
         )
         with self._script_lock:
             self.script, self._script_text = script, text
@@ -585,9 +590,9 @@ class ControllerEmulator:
             if c == "is in remote control":
                 return "true" if st.remote_control else "false"
             if c == "polyscopeversion":
-                return "URSoftware {}.{}.{}.{}".format(*CONTROLLER_VERSION)
+                return "URSoftware {}.{}.{}.{}".format(*self.version)
             if c == "version":
-                return "Version: {}.{}.{}.{}".format(*CONTROLLER_VERSION)
+                return "Version: {}.{}.{}.{}".format(*self.version)
             if c == "power on":
                 st.robot_mode = (
                     RobotMode.IDLE if st.robot_mode == RobotMode.POWER_OFF else st.robot_mode

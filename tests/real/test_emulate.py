@@ -313,3 +313,15 @@ def test_a_fault_mid_scan_stops_the_arm_and_exits_3(
         assert _comes_to_rest(emu)
     finally:
         emu.close()
+
+
+def test_an_older_polyscope_is_ready_and_named(tmp_path: Path) -> None:
+    """A 5.9 controller has no get_inverse_kin_has_solution; the adapter does not need it
+    (the config's kinematics answer reachability), so check-rig passes and names the version."""
+    emu = _RigEmulator(tmp_path, "--polyscope", "5.9")
+    try:
+        rc, report = _check_rig(emu.config, "--only", "robot")
+        assert rc == 0, report
+        assert report["parts"]["robot"]["polyscope"].startswith("5.9")
+    finally:
+        emu.close()

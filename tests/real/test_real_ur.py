@@ -227,12 +227,36 @@ def test_a_dead_control_script_and_a_rejected_move(arm: URArm, robot: StandInRob
     assert arm.motion().error == "the controller rejected the moveL command"
 
 
+def _count_ik_queries(robot: StandInRobot) -> list[int]:
+    """Count the controller's IK-has-solution queries (the stand-in's method, wrapped)."""
+    asked = [0]
+    query = robot.control.getInverseKinematicsHasSolution
+
+    def counted(*args: object) -> bool:
+        asked[0] += 1
+        return query(*args)
+
+    robot.control.getInverseKinematicsHasSolution = counted
+    return asked
+
+
 def test_watchdog_kick_and_reachability(arm: URArm, robot: StandInRobot) -> None:
+    asked = _count_ik_queries(robot)
     arm.kick()
     arm.kick()
     assert robot.watchdog_kicks == 2
     assert arm.reachable(arm.tcp_pose())
     assert not arm.reachable(Pose((3.0, 0.0, 0.5), (1.0, 0.0, 0.0, 0.0)))
+    # with the tool known, the kinematics answer: no controller round trip per candidate
+    assert asked == [0]
+
+
+def test_reachability_without_a_tool_asks_the_controller(robot: StandInRobot, clock) -> None:
+    asked = _count_ik_queries(robot)
+    arm = URArm(robot.control, robot.receive, clock=clock)
+    assert arm.reachable(arm.tcp_pose())
+    assert not arm.reachable(Pose((3.0, 0.0, 0.5), (1.0, 0.0, 0.0, 0.0)))
+    assert asked == [2]
 
 
 def test_force_torque_reads_and_zeroes(robot: StandInRobot) -> None:
