@@ -14,9 +14,10 @@ robot:
   connect_timeout: 3.0          # s, for the RTDE handshake
   tcp_offset: [0.0, 0.0, 0.215, 0.0, 0.0, 0.0]  # flange -> fingertip centre (UR pose, m / rad)
   payload: 1.25                 # kg: RG6 with quick changer
-  watchdog_hz: 4                # robot-side RTDE watchdog: the controller stops the program if not kicked
-  #                             # this often (250 ms: above the longest control cycle of a clear_table
-  #                             # run through the emulator, 0.18 s, and below the host watchdog's 0.5 s)
+  watchdog_hz: 2.5              # robot-side RTDE watchdog: the controller stops the program if not kicked
+  #                             # this often (400 ms; 4 Hz on the robot). The emulator and the run
+  #                             # share a 2-core host with the test suite: there cycles stalled past
+  #                             # 250 ms and the controller stopped runs no test meant to stop
   state_timeout: 0.5            # s without a new RTDE state before the arm is stopped (0.1 on the
   #                             # robot; the emulator is not real-time on a busy host)
 

@@ -165,6 +165,7 @@ class ControlScript:
         offset: int = 0,
         input_stamp: Callable[[str], float | None] | None = None,
         on_end: Callable[[str], None] | None = None,
+        on_protective_stop: Callable[[str], None] | None = None,
         clock: Callable[[], float] = time.monotonic,
         has_ik_solution: bool = True,
     ) -> None:
@@ -175,6 +176,7 @@ class ControlScript:
         self.offset = int(offset)
         self.input_stamp = input_stamp or (lambda _name: None)
         self.on_end = on_end
+        self.on_protective_stop = on_protective_stop  # the controller's own protective stop
         self.clock = clock
         self.messages: list[str] = []
         self.ended: str | None = None
@@ -348,7 +350,10 @@ class ControlScript:
             self._watchdog_from = self.clock()
             self.text(f"set_watchdog {hz:g} Hz on input_int_register_{self.offset}")
         elif cmd == Command.PROTECTIVE_STOP:
-            self.end("protective_stop() called by the client")
+            if self.on_protective_stop is not None:  # a real one: halted, to be unlocked
+                self.on_protective_stop("protective_stop() called by the client")
+            else:
+                self.end("protective_stop() called by the client")
             return
         elif cmd == Command.STOP_SCRIPT:
             self.end("Received stop script!")

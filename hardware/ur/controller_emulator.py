@@ -91,6 +91,8 @@ PROGRAM_STOP_DECEL = 3.0
 #: nothing mounted): the client's setTcp and setPayload do not outlive its program.
 INSTALLATION_TCP = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 INSTALLATION_PAYLOAD = 0.0
+#: The least time (s) between a protective stop and its unlock (UR's dashboard rule).
+PROTECTIVE_UNLOCK_S = 5.0
 #: The controller version reported (a UR10e on PolyScope 5.11).
 CONTROLLER_VERSION = (5, 11, 0, 108249)
 _MAX_HZ = 500.0
@@ -140,6 +142,8 @@ class ControllerState:
     tcp_offset: tuple[float, ...] = INSTALLATION_TCP
     payload: float = INSTALLATION_PAYLOAD
     started: float = field(default_factory=time.monotonic)
+    #: When the present protective stop began (monotonic s; None: none): unlock after 5 s.
+    protective_since: float | None = None
     registers: dict[str, Any] = field(default_factory=dict)
     #: when each input register was last written by a client (monotonic s): the RTDE watchdog's view
     stamps: dict[str, float] = field(default_factory=dict)
@@ -325,8 +329,9 @@ class ControllerEmulator:
             self.end_program("the control script was stopped")
             return "control script stopped"
         with st.lock:
-            if word == "release":
+            if word == "release":  # the test harness's: at once, whatever stopped it
                 st.safety_mode, st.robot_mode = SafetyMode.NORMAL, RobotMode.RUNNING
+                st.protective_since = None
                 return "released"
             if word == "remote":
                 st.remote_control = bool(rest) and rest[0] == "on"
@@ -345,6 +350,8 @@ class ControllerEmulator:
             self.robot.halt()
         with self.state.lock:
             self.state.safety_mode = mode
+            if mode == SafetyMode.PROTECTIVE_STOP:
+                self.state.protective_since = time.monotonic()
             if mode == SafetyMode.ROBOT_EMERGENCY_STOP:
                 self.state.robot_mode = RobotMode.IDLE
         self.end_program(why)
@@ -516,6 +523,7 @@ class ControllerEmulator:
             offset=register_offset(text),
             input_stamp=self.state.stamps.get,
             on_end=self._program_ended,
+            on_protective_stop=lambda why: self.safety_stop(SafetyMode.PROTECTIVE_STOP, why),
             has_ik_solution=self.version[:2] >= (5, 10),
         )
         with self._script_lock:
@@ -606,9 +614,11 @@ class ControllerEmulator:
                     st.robot_mode = RobotMode.RUNNING
                 return "Brake releasing"
             if c == "unlock protective stop":
-                if st.safety_mode != SafetyMode.PROTECTIVE_STOP:
+                since = st.protective_since
+                early = since is not None and time.monotonic() - since < PROTECTIVE_UNLOCK_S
+                if st.safety_mode != SafetyMode.PROTECTIVE_STOP or early:
                     return "Cannot unlock protective stop until 5s after occurrence. Always inspect cause of protective stop before unlocking"
-                st.safety_mode = SafetyMode.NORMAL
+                st.safety_mode, st.protective_since = SafetyMode.NORMAL, None
                 return "Protective stop releasing"
             if c == "get serial number":
                 return SERIAL_NUMBER

@@ -232,3 +232,17 @@ def test_a_new_program_starts_with_the_installations_tcp(ur_emulator: URControll
     finally:
         control.disconnect()
         receive.disconnect()
+
+
+def test_trigger_protective_stop_is_a_protective_stop(ur_emulator: URControllerProcess) -> None:
+    """ur_rtde's triggerProtectiveStop runs the script's protective_stop(): the controller
+    halts in a protective stop (not a plain program end) until it is unlocked."""
+    control, receive = _connect(ur_emulator.host)
+    try:
+        control.triggerProtectiveStop()
+        assert _eventually(receive.isProtectiveStopped)
+        assert _eventually(lambda: not control.isProgramRunning())
+        assert receive.getSafetyMode() == 3
+    finally:
+        control.disconnect()
+        receive.disconnect()

@@ -76,7 +76,16 @@ def test_ur_rtde_dashboard_client_talks_to_the_emulated_dashboard(ur_emulator: _
         assert "5.11" in d.polyscopeVersion()
         ur_emulator.say("protective")
         assert "PROTECTIVE_STOP" in d.safetystatus()
-        d.unlockProtectiveStop()
+        with pytest.raises(RuntimeError, match="until 5s after occurrence"):
+            d.unlockProtectiveStop()  # at once: refused, as UR's rule says (not before 5 s)
+        assert "PROTECTIVE_STOP" in d.safetystatus()
+        deadline = time.monotonic() + 30.0  # a generous bound on the event, not its time
+        while "PROTECTIVE_STOP" in d.safetystatus() and time.monotonic() < deadline:
+            time.sleep(0.5)
+            try:
+                d.unlockProtectiveStop()
+            except RuntimeError:
+                pass  # still inside the 5 s
         assert "NORMAL" in d.safetystatus()
         ur_emulator.say("remote off")
         assert not d.isInRemoteControl()
