@@ -621,15 +621,15 @@ class PlanProbeRound(BlindBehaviour):
             s.queue += pp.round_lines(
                 s.guess, s.d1, [90.0, -90.0, 180.0], kind, p.standoff + 0.05, p.overrun
             )
-        elif kind is ProbeKind.ROUND2:
+        else:
+            fitter = sf.fit_circle if kind is ProbeKind.ROUND2 else sf.fit_shape
             fit = self.off_loop(
-                partial(sf.fit_circle, extra_parts=g.extra),
-                list(s.records),
-                g.half_width,
-                g.half_depth,
+                partial(fitter, extra_parts=g.extra), list(s.records), g.half_width, g.half_depth
             )
             if fit is Pending.PENDING:
+                self.feedback_message = "fitting the contacts (off the control loop)"
                 return Status.RUNNING
+        if kind is ProbeKind.ROUND2:
             guess = s.guess if s.guess is not None else np.asarray(s.first[0].stop)
             c1 = fit.shape.c if fit is not None else guess
             if np.linalg.norm(c1 - guess) > 0.1:
@@ -638,16 +638,7 @@ class PlanProbeRound(BlindBehaviour):
             s.queue += pp.round_lines(
                 c1, s.d1, [45.0, 135.0, -45.0, -135.0], kind, p.standoff, p.overrun
             )
-        else:
-            fit = self.off_loop(
-                partial(sf.fit_shape, extra_parts=g.extra),
-                list(s.records),
-                g.half_width,
-                g.half_depth,
-            )
-            if fit is Pending.PENDING:
-                self.feedback_message = "fitting the shape (off the control loop)"
-                return Status.RUNNING
+        elif kind is ProbeKind.ROUND3:
             if fit is None or fit.rms <= p.refine_rms:
                 self.feedback_message = "fit good enough: no third round"
                 return Status.SUCCESS
