@@ -368,10 +368,10 @@ class RealRig:
                 moving = self._moving
             if moving and stalled > timeout:
                 msg = f"watchdog: no control cycle for {stalled:.2f} s (limit {timeout:.2f} s)"
-                self.safe_stop()
-                with self._lock:
+                with self._lock:  # recorded first: the next cycle raises even while this stops
                     if self._fault is None:
                         self._fault = msg
+                self.safe_stop()
 
     def close(self) -> None:
         """Stop the arm, end the watchdog, close the skin, gripper and robot connections."""
