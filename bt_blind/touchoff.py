@@ -46,10 +46,16 @@ class TouchOffParams:
     depth: float = 0.03
     "How far (m) below the config's table the descents may search."
     fast_speed: float = 0.006
-    """Speed (m/s) of the first descent, which finds the table to within a few mm. Through
-    the emulator (the rig's drivers and a 20 ms cycle) the force peaked at 22 N at this
-    speed, 85 N at 10 mm/s and 157 N (a protective stop) at 30 mm/s: the fingers are rigid."""
-    slow_speed: float = 0.002
+    """Speed (m/s) of the first descent down to ``near_height`` over the config's table.
+    Through the emulator (the rig's drivers, a 20 ms cycle) a contact at this speed
+    peaked at 22 N, at 10 mm/s 85 N, at 30 mm/s 157 N (a protective stop): the fingers
+    are rigid, and a control cycle that stalls lets the arm press on."""
+    near_height: float = 0.015
+    "Below this height (m) over the config's table the first descent goes at ``seek_speed``."
+    seek_speed: float = 0.002
+    """Speed (m/s) of the first descent near the table, which finds it to within a few mm:
+    a table within ``near_height`` of the config's is met this slowly."""
+    slow_speed: float = 0.001
     "Speed (m/s) of the second descent, whose contact is the reading."
     back_off: float = 0.004
     "Rise (m) after the first contact, before the slow descent."
@@ -145,8 +151,9 @@ def touch_off(
     floor_z = env.limits.table_z + lift
     floor = orientation.with_position((xy[0], xy[1], floor_z))
 
-    def descend(speed: float) -> tuple[float, float] | None:
-        """(TCP height, fingertips' height) where the force rose; None: no contact."""
+    def descend(*stages: tuple[Pose, float]) -> tuple[float, float] | None:
+        """Guarded descents through ``stages`` (target, speed): (TCP height, fingertips'
+        height) where the force rose; None: no contact."""
         rest, legs = zeroed_at_rest(rig.ft, p.rest_samples, settle=0.3)
         touched: list[np.ndarray] = []
 
@@ -156,14 +163,23 @@ def touch_off(
                 return True
             return False
 
-        travel = abs(rig.arm.tcp_pose().xyz[2] - floor_z)
-        legs.append(Leg(floor, speed=speed, accel=0.5, guard=pressed, label="descend to the table"))
-        runner, outcome = _run(rig, legs, 20.0 + 3.0 * travel / speed, where)
+        budget, z = 20.0, float(rig.arm.tcp_pose().xyz[2])
+        for target, speed in stages:
+            legs.append(
+                Leg(target, speed=speed, accel=0.5, guard=pressed, label="descend to the table")
+            )
+            budget += 3.0 * abs(z - float(target.xyz[2])) / speed
+            z = float(target.xyz[2])
+        runner, outcome = _run(rig, legs, budget, where)
         if outcome is not LegOutcome.GUARDED or not touched or runner.guard_pose is None:
             return None
         return float(runner.guard_pose.xyz[2]), fingertips_z(rig.arm.envelope.body, touched[0])
 
-    first = descend(p.fast_speed)
+    here = np.asarray(rig.arm.joint_positions(), float)
+    tips_below_tcp = float(rig.arm.tcp_pose().xyz[2]) - fingertips_z(env.body, here)
+    near_z = max(floor_z, table_z + p.near_height + tips_below_tcp)  # the fingertips that high
+    near = orientation.with_position((xy[0], xy[1], near_z))
+    first = descend((near, p.fast_speed), (floor, p.seek_speed))
     if first is None:
         raise TouchOffError(
             f"{where}: no contact down to the fingertips at "
@@ -173,7 +189,7 @@ def touch_off(
         )
     lifted = orientation.with_position((xy[0], xy[1], first[0] + p.back_off))
     _run(rig, [Leg(lifted, speed=0.02, accel=0.5, label="back off")], 10.0, where)
-    second = descend(p.slow_speed)
+    second = descend((floor, p.slow_speed))
     _run(rig, [Leg(top, speed=0.1, accel=0.5, label="up from the table")], 20.0, where)
     if second is None:
         raise TouchOffError(f"{where}: the slow descent found no contact where the fast one did")
