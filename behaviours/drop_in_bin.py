@@ -168,7 +168,7 @@ def lower_into_basket(
         legs += zero
 
         def lower_guard() -> bool:
-            return guard() or at_rest.exceeded(ft.wrench().force, place_force, sigmas)
+            return guard() or at_rest.any_exceeded(ft.samples(), place_force, sigmas)
 
     legs.append(action_leg(over_spot, "over the spot"))
     low = over.with_position((float(over.xyz[0]), float(over.xyz[1]), place_z))

@@ -13,10 +13,13 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import ClassVar
 
 import numpy as np
+
+from hardware.interfaces import Wrench
 
 __all__ = [
     "RestNoise",
@@ -83,6 +86,13 @@ class RestForce(_AtRest):
         """Whether ``force``, less the rest mean, is above ``floor`` and ``sigmas`` spreads."""
         f = np.asarray(force[:3], dtype=float) - self.mean()
         return float(np.linalg.norm(f)) > max(floor, sigmas * self.sigma())
+
+    def any_exceeded(self, wrenches: Sequence[Wrench], floor: float, sigmas: float) -> bool:
+        """Whether any of ``wrenches`` (a cycle's F/T samples) is :meth:`exceeded`."""
+        mean, limit = self.mean(), max(floor, sigmas * self.sigma())
+        return any(
+            float(np.linalg.norm(np.asarray(w.force, dtype=float) - mean)) > limit for w in wrenches
+        )
 
 
 @dataclass

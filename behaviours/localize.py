@@ -87,11 +87,12 @@ class ScanSettings:
 
 
 def _lateral_contact(rig: Any, threshold: float) -> bool:
-    return rig.ft.wrench().lateral_force > threshold
+    # every reading of the cycle: the can's push stands above the threshold only briefly
+    return any(w.lateral_force > threshold for w in rig.ft.samples())
 
 
 def _any_contact(rig: Any, threshold: float) -> bool:
-    return rig.ft.wrench().force_magnitude > threshold
+    return any(w.force_magnitude > threshold for w in rig.ft.samples())
 
 
 class _ScanBehaviour(DrivesArm):

@@ -413,11 +413,17 @@ class ProbeLine(DrivesArm):
     def _pressed(self, threshold: float) -> bool:
         """A transit or descent guard: the force, tared, above ``threshold`` (and, measured at
         rest, above ``guard_sigmas`` standard deviations)."""
-        f = np.asarray(self.rig.ft.wrench().force, dtype=float)
+        samples = self.rig.ft.samples()  # every reading of the cycle, not the tick's last
         if self.params.rest_samples <= 0:
-            return float(np.linalg.norm(f)) > threshold
-        f[:2] -= self.rest.mean()
-        return float(np.linalg.norm(f)) > max(threshold, self.params.guard_sigmas * self._sigma())
+            return any(w.force_magnitude > threshold for w in samples)
+        limit = max(threshold, self.params.guard_sigmas * self._sigma())
+        mean = self.rest.mean()
+        for w in samples:
+            f = np.asarray(w.force, dtype=float)
+            f[:2] -= mean
+            if float(np.linalg.norm(f)) > limit:
+                return True
+        return False
 
     def _start_rest(self) -> None:
         """Begin the rest measurement (after zeroing, before the descent)."""
@@ -473,14 +479,15 @@ class ProbeLine(DrivesArm):
         return hit
 
     def _touched_fixed(self) -> bool:
-        """The scan guard: the lateral force above threshold on ``debounce`` ticks in a row.
+        """The scan guard: the lateral force above threshold on ``debounce`` ticks in a row
+        (in any reading of the tick's cycle).
 
         One noisy sample above the threshold is not a contact (with three times
         the F/T noise a single sample crosses 3 N every few ticks); the pose at the
         first tick of the streak is the contact's.
         """
         p = self.params
-        if self.rig.ft.wrench().lateral_force > p.force_threshold:
+        if max(w.lateral_force for w in self.rig.ft.samples()) > p.force_threshold:
             if self.streak == 0:
                 self.streak_pose = self.rig.arm.tcp_pose()
             self.streak += 1

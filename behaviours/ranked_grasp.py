@@ -447,7 +447,7 @@ class CloseOnObject(_AttemptStep):
             at_rest, zero = zeroed_at_rest(ft, p.rest_samples)
 
             def guard() -> bool:
-                return at_rest.exceeded(ft.wrench().force, p.top_force, p.guard_sigmas)
+                return at_rest.any_exceeded(ft.samples(), p.top_force, p.guard_sigmas)
 
             before = [self.jaws(True, p.force), *zero]
             down_speed = p.top_descent_speed

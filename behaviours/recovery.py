@@ -156,7 +156,7 @@ class SetDownHeld(MovingBehaviour):
                     here.with_position((here.xyz[0], here.xyz[1], band_z)),
                     p.speed,
                     p.accel,
-                    guard=lambda: float(ft.wrench().force[2]) > p.high_push,
+                    guard=lambda: any(w.force[2] > p.high_push for w in ft.samples()),
                     label="set down",
                 )
             )
@@ -167,7 +167,7 @@ class SetDownHeld(MovingBehaviour):
                 here.with_position((here.xyz[0], here.xyz[1], self.target_z)),
                 p.speed,
                 p.accel,
-                guard=lambda: low.exceeded(ft.wrench().force, p.touch_force, p.touch_sigmas),
+                guard=lambda: low.any_exceeded(ft.samples(), p.touch_force, p.touch_sigmas),
                 label="set down",
             )
         )

@@ -7,9 +7,9 @@
   the proposal. Nothing moves; keep the arm still and nothing touching it.
 * ``ft``: records the wrist F/T at rest (``--seconds``, default 5) through
   RTDE's receive interface and prints its noise and drift per axis, and the
-  single-reading guards (the trees' ``force_threshold`` and
-  ``landing_threshold``) that noise alone crosses less than ``--target`` times
-  an hour at the trees' 50 Hz. Nothing moves.
+  guards (the trees' ``force_threshold`` and ``landing_threshold``) that
+  noise alone crosses less than ``--target`` times an hour, read as the guards
+  read the sensor (every sample as a 20 ms mean). Nothing moves.
 * ``table``: touches the table off with the fingertips at ``--points`` (3 to 5)
   points of the scan area, slowly and force-guarded, every motion inside the
   config's safety envelope with its floor ``--depth`` lower (so a table up to
@@ -216,6 +216,7 @@ def calibrate_ft(config: Any, seconds: float, per_hour: float = 1.0) -> tuple[di
         "seconds": round(noise.seconds, 3),
         "samples": noise.samples,
         "force_std": [round(v, 4) for v in noise.force_std],
+        "guard_force_std": [round(v, 4) for v in noise.guard_force_std or noise.force_std],
         "torque_std": [round(v, 5) for v in noise.torque_std],
         "drift_per_s": [round(v, 5) for v in noise.drift_per_s],
         "guards": guards,
@@ -315,6 +316,7 @@ def _print_result(what: str, r: dict) -> None:
             f"calibrate ft ({r['config']}): {r['samples']} states in {r['seconds']:g} s", file=out
         )
         print(f"  force std  (N)   {r['force_std']}", file=out)
+        print(f"  20 ms mean (N)   {r['guard_force_std']}  (what the guards read)", file=out)
         print(f"  torque std (N m) {r['torque_std']}", file=out)
         print(f"  drift      (N/s) {r['drift_per_s']}", file=out)
         sets = " ".join(f"--set {k}={v:g}" for k, v in r["guards"].items())

@@ -158,7 +158,7 @@ def touch_off(
         touched: list[np.ndarray] = []
 
         def pressed() -> bool:
-            if rest.exceeded(rig.ft.wrench().force, p.force, p.sigmas):
+            if rest.any_exceeded(rig.ft.samples(), p.force, p.sigmas):
                 touched.append(np.asarray(rig.arm.joint_positions(), dtype=float))
                 return True
             return False

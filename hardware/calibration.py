@@ -36,6 +36,8 @@ from typing import Any
 
 import numpy as np
 
+from hardware.ft_window import GUARD_WINDOW_S
+
 __all__ = [
     "PadNoise",
     "pad_noise",
@@ -49,15 +51,12 @@ __all__ = [
     "write_config",
     "FALSE_ALARMS_TARGET",
     "THRESHOLD_STEP",
-    "TICK_RATE_HZ",
 ]
 
 #: False alarms per hour (all pads together, or one F/T guard) a proposal keeps below.
 FALSE_ALARMS_TARGET = 1.0
 #: Proposed skin thresholds are multiples of this (pressure units).
 THRESHOLD_STEP = 0.05
-#: The trees' tick rate (Hz): an F/T guard reads one wrench per tick.
-TICK_RATE_HZ = 50.0
 #: F/T guards are proposed in steps of this (N).
 GUARD_STEP = 0.5
 
@@ -177,6 +176,8 @@ class FtNoise:
     "Slope of each force axis over the recording (N/s)."
     samples: int
     seconds: float
+    guard_force_std: tuple[float, float, float] | None = None
+    "Per-axis noise of the guards' readings, the 20 ms means (None: taken as ``force_std``)."
 
 
 def ft_noise(times: np.ndarray, wrenches: np.ndarray) -> FtNoise:
@@ -193,12 +194,18 @@ def ft_noise(times: np.ndarray, wrenches: np.ndarray) -> FtNoise:
     coef, *_ = np.linalg.lstsq(a, w, rcond=None)
     resid = w - a @ coef
     std = resid.std(axis=0, ddof=2)
+    # the guards read each sample as the mean of the GUARD_WINDOW_S before it
+    n = max(1, round(GUARD_WINDOW_S / float(np.median(np.diff(t)))))
+    kernel = np.ones(n) / n
+    means = np.column_stack([np.convolve(resid[:, k], kernel, mode="valid") for k in range(3)])
+    guard = means.std(axis=0) if len(means) >= 2 else std[:3]
     return FtNoise(
         force_std=tuple(float(v) for v in std[:3]),
         torque_std=tuple(float(v) for v in std[3:]),
         drift_per_s=tuple(float(v) for v in coef[1, :3]),
         samples=len(t),
         seconds=float(t[-1] - t[0]),
+        guard_force_std=tuple(float(v) for v in guard),
     )
 
 
@@ -214,25 +221,26 @@ def _magnitude_tail(g: float, sigma: float) -> float:
 
 
 def propose_ft_guards(
-    noise: FtNoise, *, tick_hz: float = TICK_RATE_HZ, target: float = FALSE_ALARMS_TARGET
+    noise: FtNoise, *, window_s: float = GUARD_WINDOW_S, target: float = FALSE_ALARMS_TARGET
 ) -> dict[str, float]:
-    """Single-reading guards that noise alone crosses at most ``target`` times an hour.
+    """Guards that noise alone crosses at most ``target`` times an hour.
 
     ``force_threshold`` is the lateral force (x, y) of a scan's contact and
     ``landing_threshold`` the force magnitude of a descent's, as the paper
-    tree's params of those names read them. Each is the least multiple of
-    :data:`GUARD_STEP` N whose tail, per tick at ``tick_hz``, meets the target
-    (each tick's reading taken as independent: the sensor's filter makes
-    neighbouring readings alike, so the true rate is lower).
+    tree's params of those names read them. A guard reads every sample as the
+    mean of the ``window_s`` before it (:mod:`hardware.ft_window`); each
+    threshold is the least multiple of :data:`GUARD_STEP` N whose tail, at the
+    noise of those means, meets the target per window (the windows taken as
+    independent: neighbouring means share samples, so the true rate is lower).
     """
-    per_tick = target / (tick_hz * 3600.0)
-    fx, fy, fz = noise.force_std
+    per_window = target * window_s / 3600.0
+    fx, fy, fz = noise.guard_force_std or noise.force_std
     lateral_sigma = math.sqrt((fx * fx + fy * fy) / 2.0)
     magnitude_sigma = math.sqrt((fx * fx + fy * fy + fz * fz) / 3.0)
 
     def least(tail: Any, sigma: float) -> float:
         g = GUARD_STEP
-        while tail(g, sigma) > per_tick:
+        while tail(g, sigma) > per_window:
             g += GUARD_STEP
         return round(g, 6)
 

@@ -11,6 +11,7 @@ Quaternions are (x, y, z, w), as in pybullet.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
@@ -344,6 +345,17 @@ class ForceTorque(Protocol):
 
     def wrench(self) -> Wrench:
         """The latest wrench in the base frame, bias removed since the last zero()."""
+        ...
+
+    def samples(self) -> Sequence[Wrench]:
+        """Every reading since the rig's previous control cycle began, oldest first, the
+        latest last (never empty; none from before the last zero()).
+
+        The sensor runs faster than the tree ticks (the UR10e's at 500 Hz): a guard on
+        a threshold looks at every reading, or it misses a contact's transient that
+        falls between two ticks (a light object that slides away under the probe
+        pushes above the threshold only while it starts to move).
+        """
         ...
 
     def zero(self) -> None:

@@ -194,6 +194,7 @@ class RealRig:
             )
             _UR_OPENED.append(True)
             arm: URArm | None = None
+            ft: URForceTorque | None = None
 
             def disconnect() -> None:
                 # End the control program first: otherwise every run, a clean one too,
@@ -208,6 +209,8 @@ class RealRig:
                         arm.control.disconnect()
                     except RuntimeError:
                         pass
+                if ft is not None:
+                    ft.close()
                 bounded(receive.disconnect, 0.5)
 
             opened.append(disconnect)
@@ -222,7 +225,8 @@ class RealRig:
                 tcp_tolerance=rc.tcp_tolerance,
                 payload_tolerance=PAYLOAD_TOLERANCE,
             )
-            ft = URForceTorque(receive, arm.control)  # the arm's lock on the control interface
+            ft = URForceTorque(receive, arm.control, rc.rtde_frequency)  # the arm's lock
+            ft.start_sampling()  # every RTDE sample for the guards, not the tick's last
             skin = AirskinSkin(
                 sc.pads,
                 receiver,
@@ -251,6 +255,9 @@ class RealRig:
         with self._lock:
             self._last_cycle = now
         self._trip_pending()
+        begin = getattr(self.ft, "begin_cycle", None)
+        if begin is not None:
+            begin()  # the guards see every F/T sample since the last cycle began
         problem: str | None = None
         try:
             for part in (self.skin, self.gripper):

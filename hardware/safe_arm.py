@@ -191,9 +191,11 @@ class SafeArm:
         """Check the wrist force; above the limit, stop the arm and abort the current command."""
         if self.ft is None:
             return
-        w = self.ft.wrench()
-        fx, fy, fz = w.force
-        mag = math.sqrt(fx * fx + fy * fy + fz * fz)  # every tick: floats, not a numpy norm
+        # every reading of the cycle (the sensor runs faster than the ticks), the largest
+        mag, fx, fy, fz = max(
+            (math.sqrt(x * x + y * y + z * z), x, y, z)  # floats, not a numpy norm
+            for x, y, z in (w.force for w in self.ft.samples())
+        )
         lim = self.limits.force_limit
         if not self.force_latched and mag <= lim:
             return  # the common case; the force is kept only while the guard holds

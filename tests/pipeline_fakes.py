@@ -166,6 +166,9 @@ class FakeFT:
     def wrench(self) -> Wrench:
         return Wrench(tuple(self.raw() - self.bias))
 
+    def samples(self) -> list[Wrench]:
+        return [self.wrench()]
+
     def zero(self) -> None:
         self.zeros += 1
         self.bias = self.raw()

@@ -11,6 +11,7 @@ import math
 import shutil
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -87,16 +88,28 @@ def test_ft_noise_separates_noise_from_drift() -> None:
         ft_noise(t[:5], w[:5])
 
 
-def test_ft_guards_meet_the_false_alarm_target_at_the_tick_rate() -> None:
+def test_ft_guards_meet_the_false_alarm_target_per_guard_window() -> None:
     n = FtNoise((1.2, 1.2, 1.2), (0.05,) * 3, (0.0,) * 3, 1000, 5.0)
-    g = propose_ft_guards(n, tick_hz=50.0, target=1.0)
-    per_tick = 1.0 / (50.0 * 3600.0)
+    g = propose_ft_guards(n, window_s=0.02, target=1.0)
+    per_window = 1.0 * 0.02 / 3600.0
     lateral = math.exp(-(g["force_threshold"] ** 2) / (2 * 1.2**2))
-    assert lateral <= per_tick < math.exp(-((g["force_threshold"] - 0.5) ** 2) / (2 * 1.2**2))
+    assert lateral <= per_window < math.exp(-((g["force_threshold"] - 0.5) ** 2) / (2 * 1.2**2))
     assert g["landing_threshold"] > g["force_threshold"]  # three axes of noise, not two
     # a quieter sensor allows a more sensitive guard
     quiet = propose_ft_guards(FtNoise((0.4,) * 3, (0.02,) * 3, (0.0,) * 3, 1000, 5.0))
     assert quiet["force_threshold"] < g["force_threshold"]
+    # the guards' readings are 20 ms means: their noise, where measured, sets the guard
+    averaged = replace(n, guard_force_std=(0.6, 0.6, 0.6))
+    assert propose_ft_guards(averaged)["force_threshold"] < g["force_threshold"]
+
+
+def test_the_guards_noise_is_that_of_20_ms_means() -> None:
+    rng = np.random.default_rng(3)
+    t = np.arange(5000) / 500.0
+    w = rng.normal(size=(5000, 6))  # white noise of 1 N at 500 Hz: 10 samples a window
+    n = ft_noise(t, w)
+    np.testing.assert_allclose(n.force_std, 1.0, rtol=0.05)
+    np.testing.assert_allclose(n.guard_force_std, 1.0 / math.sqrt(10), rtol=0.1)
 
 
 def test_fit_table_recovers_height_and_tilt() -> None:

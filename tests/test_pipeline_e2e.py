@@ -90,7 +90,9 @@ def test_baseline_finds_and_bins_the_can() -> None:
 def test_the_baseline_scans_an_empty_table_without_false_contacts() -> None:
     # The paper lowered the F/T sensitivity for the baseline's long moves. Under the
     # realistic noise a whole table scanned at clear_table's 6 N sees false contacts; at
-    # the baseline's own 9 N it sees none.
+    # the baseline's own 9 N it sees none. (At 6 N a false contact may be followed by a
+    # false orthogonal one: the run then "localizes" an object that is not there and ends
+    # FAILURE, its grasps empty; that outcome is the false contacts', so only they count.)
     scene = dataclasses.replace(sim.Scene.default(), objects=[]).with_seed(1)
     counts = {}
     for thresholds in ({}, {"force_threshold": "6", "landing_threshold": "6"}):
@@ -100,7 +102,8 @@ def test_the_baseline_scans_an_empty_table_without_false_contacts() -> None:
             res = Runner(tree, rig, max_time=2400.0).run()
         finally:
             rig.close()
-        assert res.status == "SUCCESS", _describe(res)
+        if not thresholds:
+            assert res.status == "SUCCESS", _describe(res)
         counts[bool(thresholds)] = len(_kinds(res, "ft_contact"))
         py_trees.blackboard.Blackboard.clear()
     assert counts[False] == 0 and counts[True] >= 1, counts

@@ -74,7 +74,7 @@ def test_each_part_offers_exactly_its_protocol():
         "reachable",
         "envelope",
     }
-    assert APIS["ft"] == {"wrench", "zero"}
+    assert APIS["ft"] == {"wrench", "samples", "zero"}
     assert APIS["gripper"] == {
         "max_width",
         "max_force",

@@ -23,7 +23,8 @@ params:
       lateral F/T force (N) that counts as contact. Higher than clear_table's 6 N, as
       the paper lowered the sensor's sensitivity for the baseline's long moves: a whole
       empty table scanned at 6 N gives 2-3 false contacts a run; the largest lateral
-      reading of three empty-table scans was 6.7-7.0 N (docs/results.md)
+      reading of three empty-table scans was 6.7-7.0 N (docs/results.md), and 6.1-7.0 N
+      since the guards read every sample as a 20 ms mean (seeds 1-3, CHANGELOG)
   landing_threshold:
     type: float
     default: 9.0

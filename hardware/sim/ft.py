@@ -17,7 +17,10 @@ own weight never shows; a held object's weight does (it reaches the tool
 through the fingers).
 
 Samples come at ``rates.ft_hz`` (at most the physics rate; each sample is the
-mean of the substeps since the previous one).
+mean of the substeps since the previous one). :meth:`SimForceTorque.samples`
+gives every sample of the rig's last advance (the tick's cycle), each a 20 ms mean,
+as the real rig's sampler gives every RTDE sample of its cycle (see
+:mod:`hardware.ft_window`).
 """
 
 from __future__ import annotations
@@ -27,11 +30,15 @@ from collections.abc import Callable
 
 import numpy as np
 
+from hardware.ft_window import GUARD_WINDOW_S, boxcar_wrenches
 from hardware.interfaces import Wrench
 
 __all__ = ["SimForceTorque"]
 
 _BLOCK = 2048
+#: The guard's history is trimmed to its newest _KEEP samples once it holds _TRIM
+#: (a long advance keeps its last).
+_TRIM, _KEEP = 512, 128
 
 
 class SimForceTorque:
@@ -59,6 +66,8 @@ class SimForceTorque:
         #: The flange's origin and z axis as six floats (the rig reads them without a matrix).
         self._frame = flange_frame or self._frame_of_pose
         self._h = float(period)
+        #: The guard's boxcar, in samples.
+        self._box = max(1, round(GUARD_WINDOW_S / self._h))
         tau = float(fid.get("ft_filter_s", 0.0))
         #: The filter's gain per sample (1: no filter).
         self._alpha = 1.0 if tau <= 0 else 1.0 - math.exp(-self._h / tau)
@@ -89,6 +98,11 @@ class SimForceTorque:
         self._noise_scale = np.array([self._noise_f] * 3 + [self._noise_t] * 3)
         self._blocks: list[list[list[float]] | None] = []
         self._cached: tuple[int, Wrench] | None = None
+        #: The samples since the last zero (index, filtered signal), oldest first, and
+        #: where the current cycle's begin.
+        self._hist: list[tuple[int, list[float]]] = []
+        self._mark = 0
+        self._hist_cache: tuple[int, int, list[Wrench]] | None = None
         self._sig = [0.0] * 6  # the filtered wrench of contacts and inertia
         self._sig_live = False
         self._noise_state = np.zeros(6)  # the filter's state for the noise
@@ -172,6 +186,11 @@ class SimForceTorque:
                 sig = [s + a * (v - s) for s, v in zip(sig, x)]  # noqa: B905 - 6 long
             self._sig = sig
             self._sig_live = max(abs(s) for s in sig) > 1e-9 or x is not None
+        hist = self._hist
+        hist.append((self._index, self._sig))
+        if len(hist) > _TRIM:
+            del hist[: len(hist) - _KEEP]
+            self._mark = max(self._mark - (_TRIM + 1 - _KEEP), 0)
 
     def _inertial(self) -> list[float] | None:
         """The wrench ``-m a`` of the tool's mass (about 8 cm out along the flange's z axis);
@@ -248,6 +267,33 @@ class SimForceTorque:
         self._cached = (i, w)
         return w
 
+    def begin_cycle(self) -> None:
+        """A new control cycle begins (the rig's advance): :meth:`samples` starts afresh."""
+        self._mark = len(self._hist)
+
+    def samples(self) -> list[Wrench]:
+        """Every sample since the cycle began, oldest first, each the mean over
+        :data:`~hardware.ft_window.GUARD_WINDOW_S` (the latest alone if none came)."""
+        hist = self._hist
+        if not hist:
+            return [self.wrench()]
+        mark = min(self._mark, len(hist) - 1)
+        cache = self._hist_cache
+        if cache is not None and cache[0] == len(hist) and cache[1] == mark:
+            return cache[2]
+        n = self._box
+        lo = max(0, mark - n + 1)
+        bias, off = self._bias, self._offset
+        readings = []
+        for i, sig in hist[lo:]:
+            v = [s + b - o for s, b, o in zip(sig, bias, off)]  # noqa: B905 - 6 long
+            if i >= 0:
+                v = [a + z for a, z in zip(v, self._noise(i))]  # noqa: B905 - 6 long
+            readings.append(v)
+        out = boxcar_wrenches(readings, mark - lo, n)
+        self._hist_cache = (len(hist), mark, out)
+        return out
+
     def zero(self) -> None:
         """Take the present reading as the offset, as zeroFtSensor: bias and load, and (unless
         ``ft_zero_exact``) the present sample's noise and the drift so far."""
@@ -256,3 +302,4 @@ class SimForceTorque:
             offset = [a + n for a, n in zip(offset, self._noise(self._index))]  # noqa: B905
         self._offset = offset
         self._cached = None
+        self._hist, self._mark = [], 0  # the readings before the zero carry the old bias

@@ -381,6 +381,7 @@ class SimRig:
         steps, had = self._steps, self._had_contacts
         skin_n, ft_n = self._skin_n, self._ft_n
         links = self._link_cache
+        ft.begin_cycle()
         try:
             while steps < target:
                 steps += 1

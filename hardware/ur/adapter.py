@@ -27,10 +27,12 @@ answers, so the RTDE handshake is first tried from Python with a timeout
 
 from __future__ import annotations
 
+import math
 import queue
 import socket
 import struct
 import threading
+from collections import deque
 from collections.abc import Sequence
 from typing import Any
 
@@ -38,6 +40,7 @@ import numpy as np
 
 from hardware import kinematics as kin
 from hardware.clock import WallClock
+from hardware.ft_window import GUARD_WINDOW_S, boxcar_wrenches
 from hardware.interfaces import Clock, MotionState, Pose, RigFault, Wrench
 
 __all__ = [
@@ -613,13 +616,35 @@ class URForceTorque:
     ``getActualTCPForce`` gives the payload-compensated wrench at the TCP in
     the base frame; ``zero()`` is ``zeroFtSensor`` (a software bias is kept
     only if the controller refuses it).
+
+    The sensor streams at the RTDE rate (500 Hz), ten times the tick rate, and
+    the receive interface keeps only the latest sample. :meth:`start_sampling`
+    runs a thread that keeps every new sample (by RTDE timestamp), so
+    :meth:`samples` gives a guard every reading of the control cycle; without
+    it :meth:`samples` is the latest reading alone.
     """
 
-    def __init__(self, receive: Any, control: Any) -> None:
+    #: The sampler's poll period (s): faster than the 2 ms between RTDE samples, so few are lost.
+    SAMPLE_PERIOD = 0.0015
+    #: At most this many samples are kept (2 s at 500 Hz: a stalled cycle keeps its newest).
+    MAX_SAMPLES = 1000
+
+    def __init__(self, receive: Any, control: Any, frequency: float = 500.0) -> None:
         self.receive = receive
         # pass the arm's ``control`` (already serialized): zeroFtSensor then takes its turn too
         self.control = serialized(control)
         self._bias = np.zeros(6)
+        self._lock = threading.Lock()
+        #: The samples since the last zero: (controller timestamp, six numbers), oldest first.
+        self._hist: deque[tuple[float, tuple[float, ...]]] = deque(maxlen=self.MAX_SAMPLES)
+        #: The newest sample's stamp when the previous and the current cycle began.
+        self._marks = (-math.inf, -math.inf)
+        self._since = -math.inf  # samples stamped at or before this are from before a zero
+        self._last_stamp: float | None = None
+        #: The guard's boxcar in samples, at the RTDE rate.
+        self._box = max(1, round(GUARD_WINDOW_S * frequency))
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
 
     def _raw(self) -> np.ndarray:
         v = np.asarray(_call("getActualTCPForce", self.receive.getActualTCPForce), dtype=float)
@@ -632,9 +657,84 @@ class URForceTorque:
         v = self._raw() - self._bias
         return Wrench(force=tuple(map(float, v[:3])), torque=tuple(map(float, v[3:])))
 
+    # ------------------------------------------------------------------ every sample
+
+    def start_sampling(self) -> None:
+        """Keep every RTDE sample from now on, on a daemon thread (until :meth:`close`)."""
+        if self._thread is None:
+            self._thread = threading.Thread(target=self._sample_loop, name="ur-ft", daemon=True)
+            self._thread.start()
+
+    def _sample_loop(self) -> None:
+        while not self._stop.wait(self.SAMPLE_PERIOD):
+            self.sample_once()
+
+    def sample_once(self) -> bool:
+        """Keep the receive interface's latest sample if it is new; whether it was.
+
+        The sampler's one step (tests call it to sample at chosen moments).
+        """
+        try:  # the receive interface's getters read its latest packet: they never block
+            stamp = float(self.receive.getTimestamp())
+            if stamp == self._last_stamp:
+                return False
+            v = tuple(float(x) for x in self.receive.getActualTCPForce())
+        except Exception:  # a lost link is the arm's health check's to report
+            return False
+        if len(v) != 6 or not all(math.isfinite(x) for x in v):
+            return False  # wrench() raises on it
+        self._last_stamp = stamp
+        with self._lock:
+            if stamp <= self._since:
+                return False
+            self._hist.append((stamp, v))
+        return True
+
+    def begin_cycle(self) -> None:
+        """A control cycle begins: :meth:`samples` covers the previous cycle and this one."""
+        with self._lock:
+            self._marks = (self._marks[1], self._hist[-1][0] if self._hist else -math.inf)
+
+    def samples(self) -> list[Wrench]:
+        """The samples kept since the previous cycle began (none from before the last zero),
+        each the mean over :data:`~hardware.ft_window.GUARD_WINDOW_S`; the latest reading
+        alone when none is kept (no sampler, or none since the zero)."""
+        new: list[tuple[float, ...]] = []
+        before: list[tuple[float, ...]] = []  # the boxcar's readings from before the cycles
+        with self._lock:
+            mark = self._marks[0]
+            for t, v in reversed(self._hist):
+                if t > mark:
+                    new.append(v)
+                elif len(before) < self._box - 1:
+                    before.append(v)
+                else:
+                    break
+        if not new and not before:
+            return [self.wrench()]
+        if not new:  # nothing since: the latest reading's mean
+            new, before = before[:1], before[1:]
+        b = self._bias
+        readings = [[x - y for x, y in zip(v, b)] for v in (*reversed(before), *reversed(new))]  # noqa: B905
+        return boxcar_wrenches(readings, len(before), self._box)
+
     def zero(self) -> None:
         """Zero the sensor on the controller (``zeroFtSensor``); fall back to a software bias."""
         if _call("zeroFtSensor", self.control.zeroFtSensor):
             self._bias = np.zeros(6)
         else:
             self._bias = self._raw()
+        try:
+            since = float(self.receive.getTimestamp())
+        except Exception:  # a lost link: keep none of what came before
+            since = self._hist[-1][0] if self._hist else self._since
+        with self._lock:
+            self._since = since
+            self._hist.clear()
+            self._marks = (-math.inf, -math.inf)
+
+    def close(self) -> None:
+        """Stop the sampler (joined within a bound: it only reads local packets)."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(0.2)

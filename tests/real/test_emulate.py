@@ -132,13 +132,6 @@ def _comes_to_rest(emu: _RigEmulator, timeout: float = 20.0) -> bool:
         time.sleep(0.05)
 
 
-@pytest.mark.xfail(
-    reason="open, cause found: the F/T scan guard reads one wrench per tick, and the can "
-    "(sliding at 4.4 N) exceeds the 6 N threshold only in its contact transient; whether a "
-    "tick lands in it depends on the sampling phase (in the simulation the same tree misses "
-    "at --rate 45 and 60, finds it at 40, 50, 55); see CHANGELOG",
-    strict=False,
-)
 def test_a_tree_runs_end_to_end_through_the_drivers(tmp_path: Path) -> None:
     """One descent and the F/T localization of the default can, through ur_rtde, pymodbus and UDP.
 

@@ -25,6 +25,9 @@ class FT:
     def wrench(self) -> Wrench:
         return Wrench(self.force)
 
+    def samples(self) -> list[Wrench]:
+        return [self.wrench()]
+
     def zero(self) -> None:
         pass
 

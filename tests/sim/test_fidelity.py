@@ -95,6 +95,47 @@ def test_zero_takes_the_present_noisy_sample_unless_exact() -> None:
             assert np.allclose(after, before), "the exact zero removes no noise"
 
 
+def test_the_guards_see_every_sample_of_the_cycle_as_a_20_ms_mean() -> None:
+    """A one-substep push between ticks: the tick's latest reading misses it, the cycle's
+    samples show it (as the mean of the three samples of 20 ms), whatever the cycle's phase."""
+    for phase in range(3):
+        ft = _sensor({})
+        ft.zero()
+        peaks = []
+        for tick in range(4):
+            ft.begin_cycle()
+            for k in range(3):
+                n = 3 * tick + k
+                if n == 4 + phase:
+                    ft.accumulate((_push(30.0),))
+                else:
+                    ft.accumulate(())
+                ft.sample(1)
+            peaks.append(max(w.force[0] for w in ft.samples()))
+        assert max(peaks) == pytest.approx(10.0)
+    # the tick's latest reading alone would see it only when the push is its last substep
+    ft = _sensor({})
+    ft.zero()
+    latest = []
+    for n in range(9):
+        ft.accumulate((_push(30.0),) if n == 4 else ())
+        ft.sample(1)
+        if n % 3 == 2:
+            latest.append(ft.wrench().force[0])
+    assert latest == [0.0, 0.0, 0.0]
+
+
+def test_a_zero_starts_the_guards_history_afresh() -> None:
+    ft = _sensor({})
+    ft.begin_cycle()
+    for _ in range(3):
+        ft.accumulate((_push(12.0),))
+        ft.sample(1)
+    assert min(w.force[0] for w in ft.samples()) == pytest.approx(12.0)
+    ft.zero()
+    assert [w.force[0] for w in ft.samples()] == [0.0]
+
+
 def test_drift_grows_as_a_random_walk() -> None:
     ends = []
     for seed in range(40):
