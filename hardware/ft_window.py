@@ -40,6 +40,6 @@ def boxcar_wrenches(readings: Sequence[Sequence[float]], first: int, n: int) -> 
         if k == 1:
             v = readings[j]
         else:
-            v = [sum(r[a] for r in readings[lo : j + 1]) / k for a in range(6)]
+            v = [sum(axis) / k for axis in zip(*readings[lo : j + 1], strict=True)]
         out.append(Wrench((v[0], v[1], v[2]), (v[3], v[4], v[5])))
     return out

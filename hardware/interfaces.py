@@ -11,6 +11,7 @@ Quaternions are (x, y, z, w), as in pybullet.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
@@ -171,12 +172,13 @@ class Wrench:
     @property
     def force_magnitude(self) -> float:
         """Euclidean norm of the force."""
-        return float(np.linalg.norm(self.force))
+        f = self.force
+        return math.hypot(float(f[0]), float(f[1]), float(f[2]))  # floats: guards ask per sample
 
     @property
     def lateral_force(self) -> float:
         """Norm of the force in the table plane (x, y): what a lateral probe feels."""
-        return float(np.hypot(self.force[0], self.force[1]))
+        return math.hypot(float(self.force[0]), float(self.force[1]))
 
 
 @dataclass(frozen=True)

@@ -98,11 +98,11 @@ class SimForceTorque:
         self._noise_scale = np.array([self._noise_f] * 3 + [self._noise_t] * 3)
         self._blocks: list[list[list[float]] | None] = []
         self._cached: tuple[int, Wrench] | None = None
-        #: The samples since the last zero (index, filtered signal), oldest first, and
-        #: where the current cycle's begin.
-        self._hist: list[tuple[int, list[float]]] = []
+        #: The guard's reading of every sample since the last zero (a boxcar mean), oldest
+        #: first; where the current cycle's begin; the last readings the boxcar averages.
+        self._hist: list[Wrench] = []
         self._mark = 0
-        self._hist_cache: tuple[int, int, list[Wrench]] | None = None
+        self._recent: list[list[float]] = []
         self._sig = [0.0] * 6  # the filtered wrench of contacts and inertia
         self._sig_live = False
         self._noise_state = np.zeros(6)  # the filter's state for the noise
@@ -186,8 +186,16 @@ class SimForceTorque:
                 sig = [s + a * (v - s) for s, v in zip(sig, x)]  # noqa: B905 - 6 long
             self._sig = sig
             self._sig_live = max(abs(s) for s in sig) > 1e-9 or x is not None
+        # the guard's reading, made at once: the offset it uses changes only at a zero,
+        # which drops the readings before it (the same numbers as made when asked)
+        v = [s + b - o for s, b, o in zip(self._sig, self._bias, self._offset)]  # noqa: B905
+        v = [a + z for a, z in zip(v, self._noise(self._index))]  # noqa: B905 - 6 long
+        recent = self._recent
+        recent.append(v)
+        if len(recent) > self._box:
+            del recent[0]
         hist = self._hist
-        hist.append((self._index, self._sig))
+        hist.extend(boxcar_wrenches(recent, len(recent) - 1, self._box))
         if len(hist) > _TRIM:
             del hist[: len(hist) - _KEEP]
             self._mark = max(self._mark - (_TRIM + 1 - _KEEP), 0)
@@ -277,22 +285,7 @@ class SimForceTorque:
         hist = self._hist
         if not hist:
             return [self.wrench()]
-        mark = min(self._mark, len(hist) - 1)
-        cache = self._hist_cache
-        if cache is not None and cache[0] == len(hist) and cache[1] == mark:
-            return cache[2]
-        n = self._box
-        lo = max(0, mark - n + 1)
-        bias, off = self._bias, self._offset
-        readings = []
-        for i, sig in hist[lo:]:
-            v = [s + b - o for s, b, o in zip(sig, bias, off)]  # noqa: B905 - 6 long
-            if i >= 0:
-                v = [a + z for a, z in zip(v, self._noise(i))]  # noqa: B905 - 6 long
-            readings.append(v)
-        out = boxcar_wrenches(readings, mark - lo, n)
-        self._hist_cache = (len(hist), mark, out)
-        return out
+        return hist[min(self._mark, len(hist) - 1) :]
 
     def zero(self) -> None:
         """Take the present reading as the offset, as zeroFtSensor: bias and load, and (unless
@@ -302,4 +295,4 @@ class SimForceTorque:
             offset = [a + n for a, n in zip(offset, self._noise(self._index))]  # noqa: B905
         self._offset = offset
         self._cached = None
-        self._hist, self._mark = [], 0  # the readings before the zero carry the old bias
+        self._hist, self._mark, self._recent = [], 0, []  # the old readings carry the old bias
