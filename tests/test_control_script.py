@@ -11,6 +11,7 @@ from hardware.ur.control_script import (
     READY,
     Command,
     ControlScript,
+    StopType,
     async_progress_value,
     is_control_script,
     register_offset,
@@ -35,7 +36,10 @@ class _Robot:
         return self.refuse
 
     def stop(self, decel):
-        self.calls.append(("stop", decel))
+        self.calls.append(("stopl", decel))
+
+    def stop_joints(self, decel):
+        self.calls.append(("stopj", decel))
 
     def halt(self):
         self.calls.append(("halt",))
@@ -142,9 +146,59 @@ def test_a_synchronous_stop_is_done_when_the_arm_is_at_rest() -> None:
     robot.is_moving = True
     _send(regs, Command.STOPL, [3.0], [0])
     script.step()
-    assert robot.calls == [("stop", 3.0)] and _state(regs) == 0  # busy
+    # stopL before any asynchronous stop runs stopj, as exec_stopl_stopj does
+    assert robot.calls == [("stopj", 3.0)] and _state(regs) == 0  # busy
     script.step()
     assert _state(regs) == 0
+    robot.is_moving = False
+    script.step()
+    assert _state(regs) == DONE
+
+
+def _running(regs: dict) -> bool:
+    return bool(regs["output_int_register_2"] & 32768)
+
+
+def _clear(script: ControlScript, regs: dict) -> None:
+    _send(regs, Command.NO_CMD)
+    script.step()
+    assert _state(regs) == READY
+
+
+def test_an_asynchronous_stop_runs_stopl_on_its_thread_and_sets_the_stop_type() -> None:
+    script, regs, robot, *_ = _script()
+    _send(regs, Command.MOVEL, [0.1] * 6 + [0.25, 1.2], [1])
+    script.step()
+    _clear(script, regs)
+    assert _running(regs)
+    _send(regs, Command.STOPJ, [4.0], [1])  # the command's name does not choose the stop
+    script.step()
+    assert robot.calls[-1] == ("stopl", 4.0) and _state(regs) == DONE
+    assert "stopping async movement - killing move_thrd" in script.messages
+    assert _running(regs)  # the stop thread's operation
+    _clear(script, regs)
+    robot.is_moving = False
+    script.step()
+    assert not _running(regs)
+    # from now on the program's synchronous stops are stopl
+    robot.is_moving = True
+    _send(regs, Command.STOPJ, [2.0], [0])
+    script.step()
+    assert robot.calls[-1] == ("stopl", 2.0)
+    assert script.stops == [StopType.STOPL, StopType.STOPL]
+
+
+def test_a_stop_while_the_stop_thread_runs_kills_that_thread() -> None:
+    script, regs, robot, *_ = _script()
+    robot.is_moving = True
+    _send(regs, Command.STOPL, [0.5], [1])
+    script.step()
+    _clear(script, regs)
+    assert _running(regs)
+    _send(regs, Command.STOPL, [5.0], [0])
+    script.step()
+    assert "killing stop_thrd" in script.messages and not _running(regs)
+    assert robot.calls[-1] == ("stopl", 5.0) and _state(regs) == 0  # until at rest
     robot.is_moving = False
     script.step()
     assert _state(regs) == DONE

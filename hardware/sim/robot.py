@@ -132,6 +132,10 @@ class _Command:
     settle_t0: float | None = None
     #: A stop decided but not yet acting (the controller's latency): (rig time, deceleration).
     stop_at: tuple[float, float] | None = None
+    #: The stop decelerates the joints (``stopj``), not along the path (``stopl``).
+    stop_joints: bool = False
+    #: Once a joint-space stop acts, the command's progress stays where it was.
+    progress_at_stop: float | None = None
 
     def __post_init__(self) -> None:
         # plain lists: the set-point is interpolated at every substep, where numpy's
@@ -336,8 +340,14 @@ class SimArm:
         if cmd.L <= 0:
             self._finish(cmd.knots[-1])
 
-    def stop(self, decel: float = 2.0) -> None:
-        """Decelerate along the current path at ``decel`` and drop the command."""
+    def stop(self, decel: float = 2.0, joints: bool = False) -> None:
+        """Decelerate along the current path at ``decel`` and drop the command.
+
+        ``joints``: as UR's ``stopj``, every joint decelerates from its present speed to
+        rest in the same time, the fastest at ``decel`` (rad/s^2): the set-point goes on
+        along the joints' present direction, so a linear move's tool leaves its line a
+        little while it stops.
+        """
         cmd = self._cmd
         if cmd is None or cmd.stopping:
             return
@@ -352,17 +362,29 @@ class SimArm:
             return
         cmd.stopping = True
         cmd.stop_at = (t, a)
+        cmd.stop_joints = bool(joints)
         if self.stop_latency <= 0:
             self._begin_stop(cmd)
 
-    @staticmethod
-    def _begin_stop(cmd: _Command) -> None:
+    def _begin_stop(self, cmd: _Command) -> None:
         """Switch a command to its deceleration at the time its stop takes effect."""
         assert cmd.stop_at is not None
         t, a = cmd.stop_at
         cmd.stop_at = None
         s, v, done = cmd.profile.at(t - cmd.t0)
         if done:
+            return
+        if cmd.stop_joints:
+            q0, qd0 = self._setpoint(s, v, cmd)
+            v0 = max(abs(x) for x in qd0)
+            cmd.progress_at_stop = min(1.0, s / cmd.L) if cmd.L > 0 else 1.0
+            half = 0.5 * v0 / a  # the stop takes v0 / a; each joint covers half its speed x that
+            L = max(v0 * half, 1e-12)
+            cmd.knots = np.array([q0, [q + qd * half for q, qd in zip(q0, qd0)]])  # noqa: B905
+            cmd.__post_init__()
+            cmd.ds = L
+            cmd.profile = _Decel(0.0, v0, a, L)
+            cmd.t0 = t
             return
         cmd.profile = _Decel(s, v, a, cmd.L)
         cmd.t0 = t
@@ -394,7 +416,9 @@ class SimArm:
     def _finish(self, q_end: np.ndarray) -> None:
         cmd = self._cmd
         prog = 1.0
-        if cmd is not None and cmd.stopping and cmd.L > 0:
+        if cmd is not None and cmd.progress_at_stop is not None:
+            prog = cmd.progress_at_stop
+        elif cmd is not None and cmd.stopping and cmd.L > 0:
             s, _v, _d = cmd.profile.at(math.inf)
             prog = min(1.0, s / cmd.L)
         self._q_sp = q_end.copy()
@@ -427,7 +451,7 @@ class SimArm:
             cmd.settle_t0 = t_next
             self._q_list = q
             self._hold(np.array(q))
-            if cmd.L > 0:
+            if cmd.L > 0 and cmd.progress_at_stop is None:
                 self._progress = min(1.0, s / cmd.L)
             self._settle(cmd, t_next)
             return
@@ -443,7 +467,7 @@ class SimArm:
             velocityGains=self._kd,
             physicsClientId=self._client,
         )
-        if cmd.L > 0:
+        if cmd.L > 0 and cmd.progress_at_stop is None:
             self._progress = min(1.0, s / cmd.L)
 
     def _settle(self, cmd: _Command, t_next: float) -> None:

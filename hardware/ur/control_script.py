@@ -37,6 +37,7 @@ from typing import Any, Protocol
 
 __all__ = [
     "Command",
+    "StopType",
     "ScriptRobot",
     "ControlScript",
     "READY",
@@ -48,6 +49,13 @@ __all__ = [
 
 #: ``output_int_register_0``: ready for a command / done with the command.
 READY, DONE = 1, 2
+
+
+class StopType(IntEnum):
+    """The script's ``stop_type``: which stop its synchronous stops run."""
+
+    STOPJ = 0
+    STOPL = 1
 
 
 class Command(IntEnum):
@@ -86,7 +94,10 @@ class ScriptRobot(Protocol):
         """Start ``movej``; why not, or None."""
 
     def stop(self, decel: float) -> None:
-        """Decelerate to rest (``stopl`` / ``stopj``)."""
+        """``stopl``: decelerate along the path to rest at ``decel`` (m/s^2)."""
+
+    def stop_joints(self, decel: float) -> None:
+        """``stopj``: decelerate every joint to rest at ``decel`` (rad/s^2, the leading joint)."""
 
     def halt(self) -> None:
         """Stop at once (a protective or emergency stop)."""
@@ -185,6 +196,12 @@ class ControlScript:
         self._executing = False
         self._pending: Callable[[], bool] | None = None
         self._async_running = False
+        #: An asynchronous stop's thread is running.
+        self._stop_thread = False
+        #: ``stop_type``: the stop a synchronous stopL or stopJ runs (stopj until an
+        #: asynchronous stop has run); :attr:`stops`, every stop the program ran.
+        self.stop_type = StopType.STOPJ
+        self.stops: list[StopType] = []
         self._write_count = 0
         self._operation_id = 0
         self._write_async(-1)  # reset_async_progress()
@@ -232,8 +249,8 @@ class ControlScript:
         self.ended = reason
         self.text(reason)
         self._pending = None
-        if self._async_running:
-            self._async_running = False
+        if self._async_running or self._stop_thread:
+            self._async_running = self._stop_thread = False
             self._write_async(-1)
         if self.on_end is not None:
             self.on_end(reason)
@@ -245,8 +262,8 @@ class ControlScript:
         self._check_watchdog()
         if self.ended is not None:
             return
-        if self._async_running and not self.robot.moving():
-            self._async_running = False
+        if (self._async_running or self._stop_thread) and not self.robot.moving():
+            self._async_running = self._stop_thread = False
             self._write_async(-1)  # signal_async_operation_finished()
         if self._pending is not None:  # a synchronous command blocks the loop until it is done
             if not self._pending():
@@ -286,14 +303,7 @@ class ControlScript:
             self._move(Command(cmd))
             return
         if cmd in (Command.STOPL, Command.STOPJ):
-            decel = self._in_doubles(0, 1)[0]
-            asynchronous = self._in_int(1) == 1
-            self.text(f"{'stopl' if cmd == Command.STOPL else 'stopj'} async={int(asynchronous)}")
-            r.stop(decel)
-            if asynchronous:
-                self._done()
-            else:  # stopl returns when the deceleration ends, not when the joints are still
-                self._wait(lambda: not r.moving())
+            self._stop(Command(cmd))
             return
         if cmd == Command.ZERO_FT_SENSOR:
             r.zero_ft()
@@ -363,6 +373,45 @@ class ControlScript:
             self.end(f"the emulated controller does not run {kind} {cmd}; program stopped")
             return
         self._done()
+
+    def _stop(self, cmd: Command) -> None:
+        """``exec_stopl_stopj``: which stop runs depends on the program's past, not on ``cmd``.
+
+        The script keeps one ``stop_type`` for the program, stopj until an asynchronous
+        stop has run: a synchronous ``stopL`` before that runs ``stopj``. An asynchronous
+        stop sets stopl and runs on the stop thread (async progress: started, finished);
+        a stop while that thread runs kills it and leaves the move thread alone (already
+        killed).
+        """
+        r = self.robot
+        decel = self._in_doubles(0, 1)[0]
+        asynchronous = self._in_int(1) == 1
+        self.text(f"{'stopl' if cmd == Command.STOPL else 'stopj'} {int(asynchronous)}")
+        stop_move = True
+        if self._stop_thread:
+            stop_move = False
+            self.text("killing stop_thrd")
+            self._stop_thread = False
+            self._write_async(-1)
+        if stop_move and self._async_running:  # stop_async_move()
+            self.text("stopping async movement - killing move_thrd")
+            self._async_running = False
+            self._write_async(-1)
+        if asynchronous:
+            self.stop_type = StopType.STOPL
+            self._stop_thread = True
+            self._write_async(0)  # the stop thread's signal_async_operation_started()
+            self.stops.append(StopType.STOPL)
+            r.stop(decel)
+            self._done()
+            return
+        self.stops.append(self.stop_type)
+        if self.stop_type is StopType.STOPJ:
+            r.stop_joints(decel)
+        else:
+            r.stop(decel)
+        # the stop returns when the deceleration ends, not when the joints are still
+        self._wait(lambda: not r.moving())
 
     def _move(self, cmd: Command) -> None:
         r = self.robot

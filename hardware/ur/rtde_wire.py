@@ -28,6 +28,7 @@ __all__ = [
     "encode",
     "decode",
     "text_message",
+    "TextLevel",
 ]
 
 #: The protocol version this module speaks (the guide's version 2).
@@ -45,6 +46,15 @@ class Package(IntEnum):
     CONTROL_PACKAGE_SETUP_INPUTS = 73  # I
     CONTROL_PACKAGE_START = 83  # S
     CONTROL_PACKAGE_PAUSE = 80  # P
+
+
+class TextLevel(IntEnum):
+    """A text message's warning level (RTDE guide, protocol 2: "Text message")."""
+
+    EXCEPTION = 0
+    ERROR = 1
+    WARNING = 2
+    INFO = 3
 
 
 #: struct format (without byte order) of each RTDE data type.
@@ -218,8 +228,10 @@ def decode(types: Sequence[str], body: bytes) -> list[Any]:
     return out
 
 
-def text_message(message: str, source: str = "bt-blind emulator", level: int = 1) -> bytes:
-    """A protocol-2 text message package (level 1: info, 2: warning, 3: error, as the guide)."""
+def text_message(
+    message: str, source: str = "bt-blind emulator", level: TextLevel = TextLevel.INFO
+) -> bytes:
+    """A protocol-2 text message package, at one of UR's levels."""
     m, s = message.encode()[:255], source.encode()[:255]
-    payload = bytes([len(m)]) + m + bytes([len(s)]) + s + bytes([level])
+    payload = bytes([len(m)]) + m + bytes([len(s)]) + s + bytes([int(level)])
     return package(Package.TEXT_MESSAGE, payload)

@@ -101,9 +101,14 @@ class SimRobot:
             return self._started()
 
     def stop(self, decel: float) -> None:
-        """``stopl`` / ``stopj``: decelerate along the path at ``decel``."""
+        """``stopl``: decelerate along the path at ``decel``."""
         with self.lock:
             self.rig.raw_arm.stop(decel)
+
+    def stop_joints(self, decel: float) -> None:
+        """``stopj``: decelerate the joints at ``decel`` (the tool leaves a line a little)."""
+        with self.lock:
+            self.rig.raw_arm.stop(decel, joints=True)
 
     def halt(self) -> None:
         """Hold where the arm is now (a protective or emergency stop)."""

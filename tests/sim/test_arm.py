@@ -106,6 +106,35 @@ def test_stop_decelerates_along_the_path(rig: SimRig) -> None:
     assert not st.moving and st.error is None and 0.3 < st.progress < 0.7
 
 
+def test_a_joint_stop_decelerates_the_joints_and_keeps_near_the_line(rig: SimRig) -> None:
+    """UR's stopj (what ur_rtde's synchronous stopL runs): the joints decelerate together
+    from their speed, the fastest at the given rate; the tool comes to rest a little off
+    the line, and the command's progress stays where the stop began."""
+    start = rig.arm.tcp_pose()
+    goal = start.with_position(start.xyz + np.array([0.4, 0.0, 0.0]))
+    rig.arm.move_linear(goal, 0.2, 2.0)
+    for _ in range(50):
+        rig.advance(DT)
+    at_stop = rig.arm.tcp_pose().xyz
+    progress = rig.arm.motion().progress
+    qd = rig.raw_arm.joint_velocities()
+    rig.raw_arm.stop(2.0, joints=True)
+    assert rig.arm.motion().moving
+    t0 = rig.clock.now()
+    run_motion(rig, 2.0)
+    lead = float(np.max(np.abs(qd)))
+    T = lead / 2.0  # 0.2 s: the leading joint at 0.4 rad/s
+    assert rig.clock.now() - t0 == pytest.approx(T, abs=0.03)
+    rig.advance(0.2)
+    end = rig.arm.tcp_pose().xyz
+    # each joint covers half its speed x T, so the tool about 0.2 m/s x T / 2 (stopl at
+    # 2 m/s^2 would take 1 cm)
+    assert float(np.linalg.norm(end - at_stop)) == pytest.approx(0.2 * T / 2, rel=0.15)
+    assert abs(end[1] - at_stop[1]) < 2e-3 and abs(end[2] - at_stop[2]) < 2e-3  # near the line
+    st = rig.arm.motion()
+    assert not st.moving and st.error is None and st.progress == pytest.approx(progress, abs=0.02)
+
+
 def test_unreachable_and_invalid_commands_are_refused(rig: SimRig) -> None:
     q0 = rig.arm.joint_positions()
     far = Pose((0.0, 2.5, 0.5), (1.0, 0.0, 0.0, 0.0))
