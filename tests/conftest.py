@@ -62,6 +62,24 @@ LONG_MODULES = (
 )
 
 
+def pytest_configure(config: pytest.Config) -> None:
+    """Compile the project's modules once, before any test (the controller process only).
+
+    Where ``PYTHONDONTWRITEBYTECODE`` is set (as on the development machine), no process
+    caches its bytecode, and every process the suite starts (the xdist workers, each
+    ``bt-blind`` run and emulator) compiled the project's 150-odd modules again: about
+    0.4 s each. Compiled here, they all load the cached bytecode (checked against the
+    sources' modification times, as any import is).
+    """
+    if hasattr(config, "workerinput"):
+        return
+    import compileall
+
+    root = Path(str(config.rootpath))
+    for package in ("bt_blind", "hardware", "behaviours", "trees", "tests"):
+        compileall.compile_dir(root / package, quiet=1, workers=1)
+
+
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     """Long tests first (a stable sort: the same order on every xdist worker)."""
     root = Path(str(config.rootpath))

@@ -162,9 +162,36 @@ def test_a_tree_runs_end_to_end_through_the_drivers(tmp_path: Path) -> None:
         e["data"] for r in rows for e in r.get("events", []) if e["kind"] == "object_localized"
     ]
     assert found, "no centre estimate in the log"
-    can = truth["objects"][0]
-    # within the pipeline's own error for one probe pair (the simulated rig's is 2.2 cm here)
-    assert np.hypot(*np.subtract(found[-1]["center"][:2], can["xy"])) < 0.03
+    # Within the pipeline's own error for one probe pair, from where the can stood (in the
+    # simulated rig 2.1 cm here). Not from where it ends: the probes push it on after
+    # their contacts (by 1.2-1.5 cm through the drivers, where the controller's stopj
+    # stops the probe; the estimate is of where the can was when touched).
+    assert truth["objects"][0]["type"] == "can"
+    assert np.hypot(*np.subtract(found[-1]["center"][:2], (0.0, 0.6))) < 0.03
+
+
+def test_the_paper_tree_clears_the_default_can_through_the_drivers(tmp_path: Path) -> None:
+    """The product's main job as a user with a robot runs it: ``clear_table --rig real`` on
+    the default scene (the realistic sensors), through ur_rtde, pymodbus and UDP. The can
+    ends in the basket, the run ends SUCCESS, and the controller saw one clean end of the
+    program (no watchdog or protective stop)."""
+    emu = _RigEmulator(tmp_path)
+    log = tmp_path / "run.jsonl"
+    try:
+        p = _run(emu.config, "clear_table", log, "--json", "--viz", "none")
+        out, err = p.communicate(timeout=600)
+        assert p.returncode == 0, (out[-2000:], err[-3000:])
+        result = json.loads(out.strip().splitlines()[-1])
+        assert result["status"] == "SUCCESS", result
+        stops = emu.program_stops()
+    finally:
+        truth = emu.close()
+    assert truth["objects_in_bin"] == 1 == truth["objects_total"], truth
+    assert stops == ["Received stop script!"], stops
+    rows = [json.loads(line) for line in log.read_text().splitlines()]
+    assert rows[0]["rig"]["rig"] == "real" and rows[-1]["status"] == "SUCCESS"
+    kinds = {e["kind"] for r in rows for e in r.get("events", [])}
+    assert {"skin_contact", "ft_contact", "object_localized", "object_binned"} <= kinds
 
 
 def test_the_emulator_serves_on_after_its_stdin_ends_and_stops_on_sigterm(tmp_path: Path) -> None:

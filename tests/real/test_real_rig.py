@@ -141,29 +141,44 @@ def names(robot: StandInRobot) -> list[str]:
 
 
 class _RecordingClock(WallClock):
-    """The wall clock, recording every deadline the rig sleeps until."""
+    """A clock that moves only when the rig sleeps (to the deadline it sleeps until), or when
+    a test moves it; it records every deadline. Each sleep also lets 20 ms of wall time
+    pass, so the skin's datagrams come in meanwhile."""
 
-    def __init__(self) -> None:
+    def __init__(self, t0: float) -> None:
         super().__init__()
+        self.t = t0
         self.deadlines: list[float] = []
+
+    def now(self) -> float:
+        return self.t
 
     def sleep_until(self, t: float) -> None:
         self.deadlines.append(t)
-        super().sleep_until(t)
+        self.t = max(self.t, t)
+        time.sleep(0.02)
 
 
-def test_advance_paces_on_the_wall_clock_and_kicks_the_watchdog(rig_env: dict) -> None:
+def test_advance_paces_on_deadlines_kicks_the_watchdog_and_rebases_after_an_overrun(
+    rig_env: dict,
+) -> None:
     rig, robot = rig_env["rig"], rig_env["robot"]
-    rig.clock = clock = _RecordingClock()
+    rig.clock = clock = _RecordingClock(rig.clock.now())
     rig._deadline = None
     for _ in range(10):
         rig.advance(0.02)
     # one deadline per cycle, 20 ms apart: the loop is paced by deadlines, not by sleeps
     steps = np.diff(clock.deadlines)
     assert len(clock.deadlines) == 10 and np.allclose(steps, 0.02)
-    assert clock.now() >= clock.deadlines[-1]
+    assert clock.now() >= clock.deadlines[-1] and rig.overruns == 0
     assert rig.cycles == 10 and robot.watchdog_kicks == 10
     assert rig.skin.samples > 0 and rig.gripper.state().width == pytest.approx(0.16)
+    # a cycle that overran its period: the next deadline is one period from now, not
+    # a burst of cycles to catch up
+    clock.t += 0.1
+    rig.advance(0.02)
+    assert rig.overruns == 1 and clock.deadlines[-1] == pytest.approx(clock.t)
+    assert clock.deadlines[-1] - clock.deadlines[-2] == pytest.approx(0.12)
 
 
 def test_the_rig_parts_work_through_the_protocols(rig_env: dict) -> None:
