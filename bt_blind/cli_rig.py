@@ -26,14 +26,18 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import re
 import sys
 import time
 from typing import Any, TextIO
 
+import numpy as np
+
 from bt_blind.errors import EXIT_HARDWARE, EXIT_OK, ConfigError, UsageError
 from hardware.errors import HardwareInputError
 from hardware.interfaces import RigFault
+from hardware.real_rig import PAYLOAD_TOLERANCE
 
 __all__ = ["register", "check_rig", "record_skin", "PARTS"]
 
@@ -242,8 +246,57 @@ def _check_robot(config: Any, *, duration: float, timeout: float | None) -> dict
     finally:
         receive.disconnect()
     data.update(_dashboard(rc.ip, t))
-    data["problems"] = robot_problems(data)
+    problems = robot_problems(data)
+    if not problems:  # a control program starts only on a robot that can run one
+        data.update(_check_tool(config, t))
+        problems = robot_problems(data)
+    data["problems"] = problems
     return data
+
+
+def _check_tool(config: Any, timeout: float) -> dict:
+    """The config's tool as the controller takes it: set it in a control program, read it back.
+
+    What a run does first (``setTcp``, ``setPayload``), then the controller's TCP offset
+    and payload against the config's, and the forward kinematics of its actual joints
+    with the config's tool against its actual TCP pose: a real arm's calibrated
+    kinematics that stray from the nominal ones, or a TCP the controller does not take,
+    show here before a run trips on them. Nothing moves; the program ends at once.
+    """
+    from hardware import kinematics as kin
+    from hardware.interfaces import Pose
+    from hardware.real_rig import bounded
+    from hardware.ur import URArm, connect_ur
+
+    rc = config.robot
+    control, receive = connect_ur(rc.ip, frequency=rc.rtde_frequency, timeout=timeout)
+    try:
+        arm = URArm(control, receive, tcp_offset=rc.tcp_offset, payload=rc.payload)
+        deadline = time.monotonic() + max(timeout, 0.5)
+        while (  # the payload output follows setPayload a few RTDE states later
+            abs(float(receive.getPayload()) - rc.payload) > PAYLOAD_TOLERANCE
+            and time.monotonic() < deadline
+        ):
+            time.sleep(0.01)
+        tcp = [float(v) for v in arm.control.getTCPOffset()]
+        q = [float(v) for v in receive.getActualQ()]
+        actual = [float(v) for v in receive.getActualTCPPose()[:3]]
+        tool = Pose.from_ur(rc.tcp_offset)
+        want = kin.fk(np.asarray(q), kin.pose_to_matrix(tool.xyz, tool.q))[:3, 3]
+        return {
+            "tcp_offset_set": [round(v, 5) for v in tcp],
+            "tcp_offset_config": [round(float(v), 5) for v in rc.tcp_offset],
+            "payload_set_kg": round(float(receive.getPayload()), 3),
+            "payload_config_kg": round(float(rc.payload), 3),
+            "fk_tcp_mm": round(1000.0 * math.dist(want, actual), 2),
+            "fk_tcp_limit_mm": round(1000.0 * rc.tcp_tolerance, 2),
+        }
+    except RuntimeError as exc:
+        return {"tool_error": f"UR at {rc.ip}: setting the config's tool failed: {exc}"}
+    finally:  # each bounded: a link that stops answering must not hold the command
+        bounded(control.stopScript, 2.0)
+        bounded(control.disconnect, 2.0)
+        bounded(receive.disconnect, 0.5)
 
 
 #: UR's robot and safety modes (the RTDE guide's numbers) that check-rig names.
@@ -298,6 +351,24 @@ def robot_problems(data: dict) -> list[str]:
             f"the speed slider is at {100 * slider:.0f} %, not 100 % "
             "(the envelope's speeds and the trees' timeouts assume it)"
         )
+    if "tool_error" in data:
+        out.append(data["tool_error"])
+    if "tcp_offset_set" in data:
+        got, want = data["tcp_offset_set"], data["tcp_offset_config"]
+        if max(abs(a - b) for a, b in zip(got, want, strict=True)) > 1e-4:
+            out.append(f"the controller took TCP {got}, not the config's robot.tcp_offset {want}")
+        if abs(data["payload_set_kg"] - data["payload_config_kg"]) > PAYLOAD_TOLERANCE:
+            out.append(
+                f"the controller's payload reads {data['payload_set_kg']:g} kg after setPayload"
+                f"({data['payload_config_kg']:g})"
+            )
+        if data["fk_tcp_mm"] > data["fk_tcp_limit_mm"]:
+            out.append(
+                f"the controller's TCP is {data['fk_tcp_mm']:g} mm from where the nominal "
+                f"kinematics put it with the config's tool (limit {data['fk_tcp_limit_mm']:g} mm, "
+                "robot.tcp_tolerance): a run would trip on it; is the arm's calibration far "
+                "from the nominal UR10e?"
+            )
     if "dashboard_error" in data:
         out.append(data["dashboard_error"])
     else:

@@ -45,6 +45,13 @@ def test_check_rig_reads_all_three_emulated_devices(tmp_path: Path) -> None:
         assert rc == 0 and report["ok"], report
         assert parts["robot"]["robot_mode"] == 7 and parts["robot"]["safety_mode"] == 1
         assert len(parts["robot"]["q"]) == 6
+        # the config's tool, set in a control program and read back: taken, and the
+        # nominal kinematics put the TCP where the controller does
+        robot = parts["robot"]
+        assert robot["tcp_offset_set"] == pytest.approx(robot["tcp_offset_config"], abs=1e-5)
+        assert robot["payload_set_kg"] == pytest.approx(robot["payload_config_kg"], abs=0.01)
+        assert robot["fk_tcp_mm"] < 0.5 and robot["fk_tcp_limit_mm"] == 2.0
+        assert emu.program_stops()[-1] == "Received stop script!"
         assert parts["gripper"]["width_m"] > 0.1 and not parts["gripper"]["busy"]
         assert len(parts["skin"]["pads"]) == 10
         assert parts["skin"]["rate_hz"] == pytest.approx(30.0, rel=0.25), parts["skin"]
