@@ -40,7 +40,8 @@ logging.getLogger("pymodbus").addHandler(logging.NullHandler())
 
 
 class RGStatus:
-    """One decoded read of the state registers (address -> value; a register not read is 0)."""
+    """One decoded read of the state registers (address -> value; a register not read is 0:
+    :meth:`RGGripper.poll` reads the status and the one width the gripper reports)."""
 
     def __init__(self, values: dict[int, int]) -> None:
         def at(addr: int) -> int:
@@ -198,11 +199,21 @@ class RGGripper:
             raise RigFault(f"not sent: {self.dead}")
 
     def _read_state(self) -> dict[int, int]:
-        values = {
-            a: self._read(a) for a in (reg.STATUS, reg.ACTUAL_WIDTH, reg.ACTUAL_WIDTH_WITH_OFFSET)
-        }
+        # The status and the one width this gripper reports (with or without the fingertip
+        # offset): the Compute Box answers one register per request, and each reply costs
+        # the control cycle its latency (three reads at 20 ms replies made a 66 ms cycle).
+        width = reg.ACTUAL_WIDTH_WITH_OFFSET if self.use_fingertip_offset else reg.ACTUAL_WIDTH
+        values = {a: self._read(a) for a in (reg.STATUS, width)}
         values[reg.FINGERTIP_OFFSET] = self._offset_raw
         return values
+
+    def widths(self) -> tuple[float, float]:
+        """Both widths now (m): between the aluminium fingers, and with the fingertip offset
+        (two requests; the control loop's :meth:`poll` reads only the one it reports)."""
+        return (
+            int(self._read(reg.ACTUAL_WIDTH)) / 10000.0,
+            reg.to_signed(int(self._read(reg.ACTUAL_WIDTH_WITH_OFFSET))) / 10000.0,
+        )
 
     # ------------------------------------------------------------------ polling
 

@@ -117,13 +117,13 @@ def test_fingertip_offset_registers(rg_server: RGSimServer) -> None:
     g = RGGripper("127.0.0.1", rg_server.port, use_fingertip_offset=True)
     g.connect()
     s = g.poll()
-    assert s.fingertip_offset == pytest.approx(0.005) and s.width_with_offset == pytest.approx(
-        s.width - 0.01
-    )
+    fingers, tips = g.widths()
+    assert s.fingertip_offset == pytest.approx(0.005) and tips == pytest.approx(fingers - 0.01)
+    assert s.width_with_offset == pytest.approx(tips)  # the one width the loop reads
     g.move(0.05, 20.0)
     st = wait_idle(g)
     assert st.width == pytest.approx(0.05, abs=1e-4)  # between the fingertips
-    assert g.poll().width == pytest.approx(0.06, abs=1e-4)  # between the aluminium fingers
+    assert g.widths()[0] == pytest.approx(0.06, abs=1e-4)  # between the aluminium fingers
     g.close()
 
 
