@@ -267,16 +267,23 @@ def _check_tool(config: Any, timeout: float) -> dict:
     from hardware.interfaces import Pose
     from hardware.real_rig import bounded
     from hardware.ur import URArm, connect_ur
+    from hardware.ur.adapter import serialized
 
     rc = config.robot
-    control, receive = connect_ur(rc.ip, frequency=rc.rtde_frequency, timeout=timeout)
+    try:
+        raw, receive = connect_ur(rc.ip, frequency=rc.rtde_frequency, timeout=timeout)
+    except RigFault as exc:
+        return {"tool_error": f"setting the config's tool: {exc}"}
+    control = serialized(raw)  # one lock for the tool's calls and the cleanup's
     try:
         arm = URArm(control, receive, tcp_offset=rc.tcp_offset, payload=rc.payload)
+        # the state read back must come after setTcp and setPayload: a few RTDE periods on
+        settled = float(receive.getTimestamp()) + 3.0 / rc.rtde_frequency
         deadline = time.monotonic() + max(timeout, 0.5)
-        while (  # the payload output follows setPayload a few RTDE states later
-            abs(float(receive.getPayload()) - rc.payload) > PAYLOAD_TOLERANCE
-            and time.monotonic() < deadline
-        ):
+        while (
+            float(receive.getTimestamp()) <= settled
+            or abs(float(receive.getPayload()) - rc.payload) > PAYLOAD_TOLERANCE
+        ) and time.monotonic() < deadline:
             time.sleep(0.01)
         tcp = [float(v) for v in arm.control.getTCPOffset()]
         q = [float(v) for v in receive.getActualQ()]
@@ -291,7 +298,7 @@ def _check_tool(config: Any, timeout: float) -> dict:
             "fk_tcp_mm": round(1000.0 * math.dist(want, actual), 2),
             "fk_tcp_limit_mm": round(1000.0 * rc.tcp_tolerance, 2),
         }
-    except RuntimeError as exc:
+    except (RuntimeError, RigFault) as exc:
         return {"tool_error": f"UR at {rc.ip}: setting the config's tool failed: {exc}"}
     finally:  # each bounded: a link that stops answering must not hold the command
         bounded(control.stopScript, 2.0)
@@ -359,8 +366,8 @@ def robot_problems(data: dict) -> list[str]:
             out.append(f"the controller took TCP {got}, not the config's robot.tcp_offset {want}")
         if abs(data["payload_set_kg"] - data["payload_config_kg"]) > PAYLOAD_TOLERANCE:
             out.append(
-                f"the controller's payload reads {data['payload_set_kg']:g} kg after setPayload"
-                f"({data['payload_config_kg']:g})"
+                f"the controller's payload reads {data['payload_set_kg']:g} kg after "
+                f"setPayload({data['payload_config_kg']:g} kg)"
             )
         if data["fk_tcp_mm"] > data["fk_tcp_limit_mm"]:
             out.append(

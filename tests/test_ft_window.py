@@ -41,20 +41,24 @@ def test_the_ur_sensor_keeps_every_rtde_sample_of_the_cycle() -> None:
     ft.zero()
     ft.begin_cycle()
     ft.begin_cycle()
+    kept = 0
     for k in range(25):  # 50 ms at 500 Hz, a 40 N spike at the 12th sample
-        clock.t += 0.002
+        clock.t = (k + 1) / 500.0
         robot.external_force[0] = 40.0 if k == 12 else 0.0
-        assert ft.sample_once()
+        kept += ft.sample_once()
+    assert kept == 25 - URForceTorque.ZERO_SETTLE_PERIODS  # those just after the zero dropped
     assert not ft.sample_once()  # the same timestamp is kept once
     assert ft.wrench().force_magnitude == 0.0
-    peak = max(w.force[0] for w in ft.samples())
-    assert peak == pytest.approx(40.0 / box)
-    # the next cycle still covers this one's samples; the one after no longer does
-    ft.begin_cycle()
-    assert max(w.force[0] for w in ft.samples()) == pytest.approx(40.0 / box)
-    clock.t += 0.002
+    first = ft.samples()
+    assert max(w.force[0] for w in first) == pytest.approx(40.0 / box)
+    assert len(first) == kept
+    assert len(ft.samples()) == len(first)  # a second guard of the cycle sees the same
+    # the next cycle gets only what no call handed out yet: each sample reaches one cycle
+    clock.t = 26 / 500.0
     ft.sample_once()
     ft.begin_cycle()
+    assert len(ft.samples()) == 1
+    ft.begin_cycle()  # nothing new: the latest reading's mean, no spike in it
     assert max(w.force[0] for w in ft.samples()) == 0.0
 
 
@@ -69,8 +73,10 @@ def test_a_zero_drops_the_samples_from_before_it() -> None:
     ft.zero()  # the controller's zeroFtSensor: the stream reads 0 from now on
     assert [w.force for w in ft.samples()] == [(0.0, 0.0, 0.0)]
     clock.t += 0.002
+    assert not ft.sample_once()  # within the 3 RTDE periods after the zero: dropped
+    clock.t += 0.006
     assert ft.sample_once()
-    assert all(w.force_magnitude == 0.0 for w in ft.samples())
+    assert [w.force for w in ft.samples()] == [(0.0, 0.0, 0.0)]
 
 
 def test_the_sampler_thread_collects_and_stops() -> None:

@@ -628,6 +628,8 @@ class URForceTorque:
     SAMPLE_PERIOD = 0.0015
     #: At most this many samples are kept (2 s at 500 Hz: a stalled cycle keeps its newest).
     MAX_SAMPLES = 1000
+    #: RTDE periods after a zero whose samples are dropped as well (see :meth:`zero`).
+    ZERO_SETTLE_PERIODS = 3
 
     def __init__(self, receive: Any, control: Any, frequency: float = 500.0) -> None:
         self.receive = receive
@@ -637,8 +639,11 @@ class URForceTorque:
         self._lock = threading.Lock()
         #: The samples since the last zero: (controller timestamp, six numbers), oldest first.
         self._hist: deque[tuple[float, tuple[float, ...]]] = deque(maxlen=self.MAX_SAMPLES)
-        #: The newest sample's stamp when the previous and the current cycle began.
-        self._marks = (-math.inf, -math.inf)
+        #: This cycle's samples are those stamped after ``_mark``: the newest stamp the
+        #: previous cycle's calls of :meth:`samples` handed out (``_handed``).
+        self._mark = -math.inf
+        self._handed = -math.inf
+        self._hz = float(frequency)
         self._since = -math.inf  # samples stamped at or before this are from before a zero
         self._last_stamp: float | None = None
         #: The guard's boxcar in samples, at the RTDE rate.
@@ -691,47 +696,60 @@ class URForceTorque:
         return True
 
     def begin_cycle(self) -> None:
-        """A control cycle begins: :meth:`samples` covers the previous cycle and this one."""
+        """A control cycle begins: :meth:`samples` gives the samples no earlier call handed out."""
         with self._lock:
-            self._marks = (self._marks[1], self._hist[-1][0] if self._hist else -math.inf)
+            self._mark = self._handed
 
     def samples(self) -> list[Wrench]:
-        """The samples kept since the previous cycle began (none from before the last zero),
-        each the mean over :data:`~hardware.ft_window.GUARD_WINDOW_S`; the latest reading
-        alone when none is kept (no sampler, or none since the zero)."""
-        new: list[tuple[float, ...]] = []
-        before: list[tuple[float, ...]] = []  # the boxcar's readings from before the cycles
+        """The samples kept since those the previous cycle's calls handed out (none from
+        before the last zero), each the mean over :data:`~hardware.ft_window.GUARD_WINDOW_S`;
+        the latest reading alone when none is new (no sampler, or none since the zero).
+
+        Every sample reaches one cycle's guards, none two cycles' (a debounce over ticks
+        counts each once), whatever the cycle's phase against the RTDE stream.
+        """
+        new: list[tuple[float, tuple[float, ...]]] = []
+        before: list[tuple[float, ...]] = []  # the boxcar's readings from before the cycle
         with self._lock:
-            mark = self._marks[0]
+            mark = self._mark
             for t, v in reversed(self._hist):
                 if t > mark:
-                    new.append(v)
+                    new.append((t, v))
                 elif len(before) < self._box - 1:
                     before.append(v)
                 else:
                     break
+            if new:
+                self._handed = max(self._handed, new[0][0])
         if not new and not before:
             return [self.wrench()]
-        if not new:  # nothing since: the latest reading's mean
-            new, before = before[:1], before[1:]
+        values = [v for _, v in new]
+        if not values:  # nothing new: the latest reading's mean
+            values, before = before[:1], before[1:]
         b = self._bias
-        readings = [[x - y for x, y in zip(v, b)] for v in (*reversed(before), *reversed(new))]  # noqa: B905
+        readings = [[x - y for x, y in zip(v, b)] for v in (*reversed(before), *reversed(values))]  # noqa: B905
         return boxcar_wrenches(readings, len(before), self._box)
 
     def zero(self) -> None:
-        """Zero the sensor on the controller (``zeroFtSensor``); fall back to a software bias."""
+        """Zero the sensor on the controller (``zeroFtSensor``); fall back to a software bias.
+
+        Samples stamped up to :data:`ZERO_SETTLE_PERIODS` RTDE periods after the zero
+        returned are dropped too: the receive interface's packets can trail the control
+        interface's reply, and a reading from before the zero, with its old bias, would
+        stand alone in the guards' first mean.
+        """
         if _call("zeroFtSensor", self.control.zeroFtSensor):
             self._bias = np.zeros(6)
         else:
             self._bias = self._raw()
         try:
-            since = float(self.receive.getTimestamp())
+            since = float(self.receive.getTimestamp()) + self.ZERO_SETTLE_PERIODS / self._hz
         except Exception:  # a lost link: keep none of what came before
             since = self._hist[-1][0] if self._hist else self._since
         with self._lock:
             self._since = since
             self._hist.clear()
-            self._marks = (-math.inf, -math.inf)
+            self._mark = self._handed = -math.inf
 
     def close(self) -> None:
         """Stop the sampler (joined within a bound: it only reads local packets)."""
