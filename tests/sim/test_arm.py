@@ -89,13 +89,17 @@ def test_linear_move_keeps_speed_and_line(rig: SimRig) -> None:
     assert np.linalg.norm(rig.arm.tcp_pose().xyz - goal.xyz) < 1.5e-3
 
 
-def test_stop_decelerates_along_the_path(rig: SimRig) -> None:
+def _one_second_into_a_line(rig: SimRig) -> np.ndarray:
+    """Start a 40 cm line along x at 0.2 m/s, let a second pass; the TCP's position then."""
     start = rig.arm.tcp_pose()
-    goal = start.with_position(start.xyz + np.array([0.4, 0.0, 0.0]))
-    rig.arm.move_linear(goal, 0.2, 2.0)
+    rig.arm.move_linear(start.with_position(start.xyz + np.array([0.4, 0.0, 0.0])), 0.2, 2.0)
     for _ in range(50):
         rig.advance(DT)
-    at_stop = rig.arm.tcp_pose().xyz
+    return rig.arm.tcp_pose().xyz
+
+
+def test_stop_decelerates_along_the_path(rig: SimRig) -> None:
+    at_stop = _one_second_into_a_line(rig)
     rig.arm.stop(1.0)
     assert rig.arm.motion().moving, "a stop is a deceleration, not a freeze"
     run_motion(rig, 2.0)
@@ -110,12 +114,7 @@ def test_a_joint_stop_decelerates_the_joints_and_keeps_near_the_line(rig: SimRig
     """UR's stopj (what ur_rtde's synchronous stopL runs): the joints decelerate together
     from their speed, the fastest at the given rate; the tool comes to rest a little off
     the line, and the command's progress stays where the stop began."""
-    start = rig.arm.tcp_pose()
-    goal = start.with_position(start.xyz + np.array([0.4, 0.0, 0.0]))
-    rig.arm.move_linear(goal, 0.2, 2.0)
-    for _ in range(50):
-        rig.advance(DT)
-    at_stop = rig.arm.tcp_pose().xyz
+    at_stop = _one_second_into_a_line(rig)
     progress = rig.arm.motion().progress
     qd = rig.raw_arm.joint_velocities()
     rig.raw_arm.stop(2.0, joints=True)
