@@ -84,8 +84,7 @@ class RestForce(_AtRest):
 
     def exceeded(self, force: tuple[float, ...], floor: float, sigmas: float) -> bool:
         """Whether ``force``, less the rest mean, is above ``floor`` and ``sigmas`` spreads."""
-        f = np.asarray(force[:3], dtype=float) - self.mean()
-        return float(np.linalg.norm(f)) > max(floor, sigmas * self.sigma())
+        return self.any_exceeded([Wrench((force[0], force[1], force[2]))], floor, sigmas)
 
     def any_exceeded(self, wrenches: Sequence[Wrench], floor: float, sigmas: float) -> bool:
         """Whether any of ``wrenches`` (a cycle's F/T samples) is :meth:`exceeded`."""
