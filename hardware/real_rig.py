@@ -180,6 +180,7 @@ class RealRig:
             )
             gripper.connect()
             opened.append(gripper.close)
+            gripper.start_polling()  # its reads off the control loop: a slow box slows no cycle
             wait_until = clock.now() + max(1.0, 3.0 * sc.stale_timeout)
             while receiver.age() is None and clock.now() < wait_until:
                 clock.sleep_until(clock.now() + 0.02)

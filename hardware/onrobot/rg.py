@@ -11,9 +11,14 @@ through pymodbus's synchronous TCP client:
   a move during a motion first stops it and sends the new grip when the busy
   flag clears (on the next :meth:`RGGripper.poll`);
 * ``stop()`` writes the stop command;
-* ``state()`` reads the status register 268 (busy, grip detected, safety), the
-  actual width without the fingertip offset (267) and with it (275); the
-  fingertip offset (258) is read once, on :meth:`RGGripper.connect`;
+* ``state()`` reads the status register 268 (busy, grip detected, safety) and
+  the actual width the gripper reports, with the fingertip offset (275) or
+  without it (267); the fingertip offset (258) is read once, on
+  :meth:`RGGripper.connect`;
+* :meth:`RGGripper.start_polling` reads those registers on a thread of its own,
+  so a slow Compute Box does not slow the control loop: the loop then takes the
+  latest read, trusts none from before its last command, and trips when none
+  has come for ``stale_after`` s;
 * a grip counts as detected only when the gripper says so *and* the width is
   above ``empty_width`` (the paper's grasp check: "the gripper's own failure
   detection combined with finger width below a threshold means empty");
@@ -27,6 +32,7 @@ address and a hint, within the configured timeout.
 from __future__ import annotations
 
 import logging
+import threading
 from typing import Any
 
 from hardware.clock import WallClock
@@ -128,6 +134,12 @@ class RGGripper:
         self._force = 0.0
         self._offset_raw = 0
         self.warnings: list[str] = []
+        #: One request at a time on the client (the poller's reads, the loop's writes).
+        self._io = threading.Lock()
+        self._poller: threading.Thread | None = None
+        self._poll_stop = threading.Event()
+        #: With the poller: no read for this long (s) is a fault of the gripper's link.
+        self.stale_after = max(3.0 * timeout, 1.0)
 
     @property
     def where(self) -> str:
@@ -157,9 +169,34 @@ class RGGripper:
         self.poll()
 
     def close(self) -> None:
-        """Close the connection."""
+        """Stop the poller (bounded by one request's timeout) and close the connection."""
+        self._poll_stop.set()
+        if self._poller is not None:
+            self._poller.join(self.timeout + 0.5)
         if self.client is not None:
             self.client.close()
+
+    def start_polling(self, period: float = 0.02) -> None:
+        """Read the state registers every ``period`` s on a daemon thread (until :meth:`close`).
+
+        The control loop then never waits on a read: :meth:`poll` and :meth:`state` take
+        the latest one. A read that fails marks the link dead, as in the loop.
+        """
+        if self._poller is not None:
+            return
+        self._poller = threading.Thread(
+            target=self._poll_loop, args=(float(period),), name="rg-poller", daemon=True
+        )
+        self._poller.start()
+
+    def _poll_loop(self, period: float) -> None:
+        while not self._poll_stop.wait(period) and self.dead is None:
+            t = self.clock.now()
+            try:
+                status = RGStatus(self._read_state())
+            except RigFault:
+                continue  # a dead link is reported by the loop's next poll; a refusal retried
+            self.status, self._t_status = status, t
 
     def _read(self, address: int) -> int:
         """One holding register (function 3, count 1)."""
@@ -167,7 +204,8 @@ class RGGripper:
 
         self._alive()
         try:
-            rr = self.client.read_holding_registers(address, count=1, device_id=self.unit)
+            with self._io:
+                rr = self.client.read_holding_registers(address, count=1, device_id=self.unit)
         except (ModbusException, OSError) as exc:
             self.dead = f"gripper at {self.where}: reading register {address} failed: {exc}"
             raise RigFault(self.dead) from None
@@ -185,7 +223,8 @@ class RGGripper:
             a = address + i
             self._alive()
             try:
-                rr = self.client.write_register(a, int(value), device_id=self.unit)
+                with self._io:
+                    rr = self.client.write_register(a, int(value), device_id=self.unit)
             except (ModbusException, OSError) as exc:
                 self.dead = f"gripper at {self.where}: writing register {a} failed: {exc}"
                 raise RigFault(self.dead) from None
@@ -218,9 +257,25 @@ class RGGripper:
     # ------------------------------------------------------------------ polling
 
     def poll(self) -> RGStatus:
-        """Read the state registers; send a queued grip once the gripper is no longer busy."""
+        """Read the state registers (with the poller: take its latest read); send a queued
+        grip once the gripper is no longer busy."""
         if self.client is None:
             raise RigFault(f"gripper at {self.where}: not connected")
+        if self._poller is not None:
+            if self.dead is not None:  # the poller's read failed: that is the fault
+                raise RigFault(self.dead)
+            age = self.clock.now() - self._t_status
+            if age > self.stale_after:
+                raise RigFault(
+                    f"gripper at {self.where}: no state read for {age:.1f} s (limit "
+                    f"{self.stale_after:.1f} s; the Compute Box stopped answering?)"
+                )
+            assert self.status is not None
+            if self._pending is not None and self._fresh() and not self.status.busy:
+                self._write(reg.TARGET_FORCE, list(self._pending))
+                self._pending = None
+                self._t_cmd = self.clock.now()
+            return self.status
         self.status = RGStatus(self._read_state())
         self._t_status = self.clock.now()
         if self._pending is not None and not self.status.busy:
@@ -228,6 +283,10 @@ class RGGripper:
             self._pending = None
             self._t_cmd = self.clock.now()
         return self.status
+
+    def _fresh(self) -> bool:
+        """Whether the status held was read after the last command was sent."""
+        return self._t_status >= self._t_cmd
 
     def health(self) -> str | None:
         """The gripper's safety state, or None when it can move."""
@@ -252,23 +311,34 @@ class RGGripper:
             self._write(reg.TARGET_FORCE, list(values))
             self._pending = None
         self._t_cmd = self.clock.now()
-        self._t_status = -1e9  # the next state() reads fresh registers
+        if self._poller is None:
+            self._t_status = -1e9  # the next state() reads fresh registers
 
     def stop(self) -> None:
         """Stop the jaws where they are (and drop a queued grip)."""
         self._pending = None
         self._write(reg.CONTROL, [reg.CMD_STOP])
-        self._t_status = -1e9
+        if self._poller is None:
+            self._t_status = -1e9
+        else:
+            self._t_cmd = self.clock.now()  # no read from before the stop is trusted
 
     def state(self) -> GraspState:
         """Width, busy and grasp detection (registers read at most every ``max_age`` s)."""
-        if self.status is None or self.clock.now() - self._t_status > self.max_age:
+        if self._poller is None and (
+            self.status is None or self.clock.now() - self._t_status > self.max_age
+        ):
             self.poll()
         s = self.status
         assert s is not None
         width = s.width_with_offset if self.use_fingertip_offset else s.width
         in_grace = self.clock.now() - self._t_cmd < self.busy_grace
-        busy = s.busy or self._pending is not None or (in_grace and not s.grip_detected)
+        busy = (
+            s.busy
+            or self._pending is not None
+            or (in_grace and not s.grip_detected)
+            or not self._fresh()  # the poller's latest read began before the last command
+        )
         held = s.grip_detected and width > self.empty_width
         return GraspState(
             width=width, busy=busy, grasp_detected=held, force=self._force if held else 0.0

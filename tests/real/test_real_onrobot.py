@@ -195,3 +195,53 @@ def test_replies_slower_than_the_client_timeout_are_a_rig_fault() -> None:
         with pytest.raises(RigFault, match="reading register 258 failed"):
             g.connect()
         g.close()
+
+
+class _StepClock:
+    """A clock the test moves: the poller stamps its reads with it."""
+
+    def __init__(self) -> None:
+        self.t = 0.0
+
+    def now(self) -> float:
+        return self.t
+
+
+def _wait_for(cond, limit: float = 5.0) -> None:
+    """Wait on an event, bounded generously; nothing is asserted on the time it takes."""
+    t0 = time.monotonic()
+    while not cond():
+        assert time.monotonic() - t0 < limit, "the event did not come"
+        time.sleep(0.01)
+
+
+def test_with_the_poller_the_loop_sends_no_read_and_trusts_no_state_from_before_its_command(
+    rg_server: RGSimServer,
+) -> None:
+    clock = _StepClock()
+    g = RGGripper("127.0.0.1", rg_server.port, 65, timeout=1.0, clock=clock)
+    g.connect()
+    g.start_polling(period=0.01)
+    try:
+        clock.t = 1.0
+        g.move(0.05, 20.0)  # a grip command at t = 1
+        assert g.state().busy  # every read held began before the command
+        clock.t = 1.5  # past the busy grace: a read from now on is trusted
+        _wait_for(lambda: g._t_status >= 1.5)
+        _wait_for(lambda: not g.state().busy)
+        assert g.state().width == pytest.approx(0.08, abs=2e-3)  # closed on the 8 cm object
+        # the loop's poll and state take the poller's latest read: with the poller
+        # stopped they send no request at all
+        g._poll_stop.set()
+        g._poller.join(2.0)
+        before = rg_server.requests
+        for _ in range(20):
+            g.poll()
+            g.state()
+        assert rg_server.requests == before
+        # no read for longer than stale_after: the loop's poll trips, naming the gripper
+        clock.t += g.stale_after + 0.1
+        with pytest.raises(RigFault, match=r"gripper at 127\.0\.0\.1.*no state read"):
+            g.poll()
+    finally:
+        g.close()
