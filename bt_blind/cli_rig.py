@@ -26,13 +26,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import re
 import sys
 import time
 from typing import Any, TextIO
-
-import numpy as np
 
 from bt_blind.errors import EXIT_HARDWARE, EXIT_OK, ConfigError, UsageError
 from hardware.errors import HardwareInputError
@@ -263,8 +260,6 @@ def _check_tool(config: Any, timeout: float) -> dict:
     kinematics that stray from the nominal ones, or a TCP the controller does not take,
     show here before a run trips on them. Nothing moves; the program ends at once.
     """
-    from hardware import kinematics as kin
-    from hardware.interfaces import Pose
     from hardware.real_rig import bounded
     from hardware.ur import URArm, connect_ur
     from hardware.ur.adapter import serialized
@@ -286,16 +281,19 @@ def _check_tool(config: Any, timeout: float) -> dict:
         ) and time.monotonic() < deadline:
             time.sleep(0.01)
         tcp = [float(v) for v in arm.control.getTCPOffset()]
-        q = [float(v) for v in receive.getActualQ()]
-        actual = [float(v) for v in receive.getActualTCPPose()[:3]]
-        tool = Pose.from_ur(rc.tcp_offset)
-        want = kin.fk(np.asarray(q), kin.pose_to_matrix(tool.xyz, tool.q))[:3, 3]
+        off = None
+        while off is None and time.monotonic() < deadline + 0.5:  # one state for both reads
+            off = arm.tcp_error()
+        if off is None:
+            return {
+                "tool_error": f"UR at {rc.ip}: no RTDE state gave the joints and the TCP together"
+            }
         return {
             "tcp_offset_set": [round(v, 5) for v in tcp],
             "tcp_offset_config": [round(float(v), 5) for v in rc.tcp_offset],
             "payload_set_kg": round(float(receive.getPayload()), 3),
             "payload_config_kg": round(float(rc.payload), 3),
-            "fk_tcp_mm": round(1000.0 * math.dist(want, actual), 2),
+            "fk_tcp_mm": round(1000.0 * off, 2),
             "fk_tcp_limit_mm": round(1000.0 * rc.tcp_tolerance, 2),
         }
     except (RuntimeError, RigFault) as exc:

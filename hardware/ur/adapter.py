@@ -365,18 +365,26 @@ class URArm:
             )
         return None
 
-    def _tcp_mismatch(self) -> str | None:
-        """Why the controller's TCP is not the config's (FK against its actual TCP), or None."""
-        if self.tcp_tolerance is None or self.tcp_offset is None:
+    def tcp_error(self) -> float | None:
+        """How far (m) the controller's actual TCP is from the forward kinematics of its
+        actual joints with ``tcp_offset``; None without a tool, or when a new state came
+        between the reads (judge the next one)."""
+        if self.tcp_offset is None:
             return None
         q = self.receive.getActualQ()
         got = np.asarray(self.receive.getActualTCPPose()[:3], dtype=float)
         if list(self.receive.getActualQ()) != list(q):
-            return None  # a new state came between the reads: judge the next cycle's
+            return None
         tool = Pose.from_ur(self.tcp_offset)
         want = kin.fk(np.asarray(q, dtype=float), kin.pose_to_matrix(tool.xyz, tool.q))[:3, 3]
-        off = float(np.linalg.norm(want - got))
-        if off > self.tcp_tolerance:
+        return float(np.linalg.norm(want - got))
+
+    def _tcp_mismatch(self) -> str | None:
+        """Why the controller's TCP is not the config's (FK against its actual TCP), or None."""
+        if self.tcp_tolerance is None:
+            return None
+        off = self.tcp_error()
+        if off is not None and off > self.tcp_tolerance:
             return (
                 f"the controller's TCP is {1000 * off:.1f} mm from where its joints and "
                 f"robot.tcp_offset put it (limit {1000 * self.tcp_tolerance:.1f} mm): its TCP "
