@@ -28,6 +28,7 @@ Ctrl-C reaches the runner, which calls :meth:`RealRig.safe_stop`.
 
 from __future__ import annotations
 
+import inspect
 import threading
 from collections.abc import Callable
 from dataclasses import replace
@@ -80,6 +81,14 @@ def bounded(fn: Callable[[], Any], seconds: float) -> bool:
     thread.start()
     thread.join(seconds)
     return not thread.is_alive()
+
+
+def _stop_and_wait(arm: Any, decel: float) -> None:
+    """The fault path's stop: synchronous where the arm offers it (returns at rest)."""
+    if "wait" in inspect.signature(arm.stop).parameters:
+        arm.stop(decel, wait=True)
+    else:  # an arm of the plain protocol: its stop is its own
+        arm.stop(decel)
 
 
 def _quietly(fn: Callable[[], Any]) -> None:
@@ -261,6 +270,9 @@ class RealRig:
             begin()  # the guards see every F/T sample since the last cycle began
         problem: str | None = None
         try:
+            snapshot = getattr(self.raw_arm, "begin_cycle", None)
+            if snapshot is not None:
+                snapshot()  # one robot state for the whole cycle
             for part in (self.skin, self.gripper):
                 poll = getattr(part, "poll", None)
                 if poll is not None:
@@ -345,7 +357,7 @@ class RealRig:
             gripper.start()
         decel = self.config.limits.stop_decel
         try:
-            self.raw_arm.stop(decel)
+            _stop_and_wait(self.raw_arm, decel)
         except Exception:  # a lost link: reconnect only to send the stop
             try:
                 if (
@@ -353,7 +365,7 @@ class RealRig:
                     and getattr(self.raw_arm, "reconnect", None) is not None
                     and self.raw_arm.reconnect()
                 ):
-                    self.raw_arm.stop(decel)
+                    _stop_and_wait(self.raw_arm, decel)
             except Exception:
                 pass
         if gripper is not None:

@@ -232,6 +232,13 @@ def _call(what: str, fn: Any, *args: Any) -> Any:
         raise RigFault(f"UR: {what} failed: {exc}") from None
 
 
+#: What a lost link means for the run, said with it.
+_RESTART = (
+    ": the link was reset (the controller restarted, or the network failed); a control "
+    "program started again runs without the config's TCP, payload and RTDE watchdog, so "
+    "the run does not go on"
+)
+
 #: Checks in a row (control cycles) a payload mismatch must last before :meth:`URArm.health`
 #: reports it.
 PAYLOAD_CYCLES = 3
@@ -308,6 +315,7 @@ class URArm:
         self._error: str | None = None
         self._last_fraction = 1.0
         self._last_here: np.ndarray | None = None
+        self._snapshot: tuple[np.ndarray, Pose] | None = None  # this cycle's state
         self._configure()
 
     def _configure(self) -> None:
@@ -329,10 +337,9 @@ class URArm:
     def health(self) -> str | None:
         """Why the arm cannot move now (lost connection, protective/emergency stop, dead script), or None."""
         try:
-            if not self.receive.isConnected():
-                return "lost the RTDE connection to the robot (receive interface)"
-            if not self.control.isConnected():
-                return "lost the RTDE connection to the robot (control interface)"
+            for name, part in (("receive", self.receive), ("control", self.control)):
+                if not part.isConnected():
+                    return f"lost the RTDE connection to the robot ({name} interface){_RESTART}"
             if self.receive.isEmergencyStopped():
                 return "the robot is emergency-stopped"
             if self.receive.isProtectiveStopped():
@@ -437,13 +444,42 @@ class URArm:
 
     # ------------------------------------------------------------------ Arm protocol
 
-    def tcp_pose(self) -> Pose:
-        """The measured TCP pose (``getActualTCPPose``)."""
+    def begin_cycle(self) -> None:
+        """Read the robot's measured state once for this control cycle.
+
+        Until the next call, :meth:`tcp_pose` and :meth:`joint_positions` answer from
+        this one RTDE state (the joints and the TCP of the same sample), as a
+        ros_control loop reads its hardware once per cycle. ur_rtde's receive thread
+        replaces the state at 500 Hz, so without it a plan and the safety check of
+        the same command, a few milliseconds apart in one tick, would judge two
+        different states of an arm that is still settling (a speed cap computed from
+        one and checked against the other is refused by a hair).
+        """
+        self._snapshot = None
+        for _ in range(3):
+            q = _call("getActualQ", self.receive.getActualQ)
+            tcp = _call("getActualTCPPose", self.receive.getActualTCPPose)
+            if list(_call("getActualQ", self.receive.getActualQ)) == list(q):
+                self._snapshot = (np.asarray(q, dtype=float), Pose.from_ur(tcp))
+                return
+
+    def _live_tcp(self) -> Pose:
         return Pose.from_ur(_call("getActualTCPPose", self.receive.getActualTCPPose))
 
-    def joint_positions(self) -> np.ndarray:
-        """The measured joint angles (``getActualQ``)."""
+    def _live_q(self) -> np.ndarray:
         return np.asarray(_call("getActualQ", self.receive.getActualQ), dtype=float)
+
+    def tcp_pose(self) -> Pose:
+        """The measured TCP pose (``getActualTCPPose``) of this cycle (:meth:`begin_cycle`)."""
+        if self._snapshot is not None:
+            return self._snapshot[1]
+        return self._live_tcp()
+
+    def joint_positions(self) -> np.ndarray:
+        """The measured joint angles (``getActualQ``) of this cycle (:meth:`begin_cycle`)."""
+        if self._snapshot is not None:
+            return self._snapshot[0].copy()
+        return self._live_q()
 
     def reachable(self, target: Pose) -> bool:
         """Whether ``target`` has an inverse-kinematics solution near the present joints.
@@ -519,18 +555,29 @@ class URArm:
             self._abort("the controller rejected the moveJ command")
         return cid
 
-    def stop(self, decel: float = 2.0) -> None:
-        """Decelerate to rest: ``stopJ`` after a joint move, else ``stopL``; raises RigFault if it cannot be sent."""
+    def stop(self, decel: float = 2.0, *, wait: bool = False) -> None:
+        """Decelerate to rest: ``stopJ`` after a joint move, else ``stopL``; raises RigFault if it cannot be sent.
+
+        By default the stop is asynchronous: the call returns once the controller
+        has taken it, and :meth:`motion` reports the arm moving until it rests, so
+        a guard's stop does not hold the control cycle for the whole deceleration
+        (a synchronous stop from the descent's speed took 170 ms of a 20 ms cycle,
+        0.7 of the controller's 250 ms watchdog). ur_rtde's script runs an
+        asynchronous stop as ``stopl`` on its stop thread. ``wait`` sends the
+        synchronous stop, which returns when the arm is at rest (within the
+        adapter's bound on every call): the fault path's stop.
+        """
         self._stopped = True
+        asynchronous = not wait
         if self._kind == "J":
-            _call("stopJ", self.control.stopJ, max(float(decel), 2.0), False)
+            _call("stopJ", self.control.stopJ, max(float(decel), 2.0), asynchronous)
         else:
-            _call("stopL", self.control.stopL, float(decel), False)
+            _call("stopL", self.control.stopL, float(decel), asynchronous)
 
     def _fraction(self) -> float:
         if self._start is None or self._target is None:
             return 1.0
-        now = self.tcp_pose().xyz if self._kind == "L" else self.joint_positions()
+        now = self._live_tcp().xyz if self._kind == "L" else self._live_q()
         span = self._target - self._start
         total = float(np.max(np.abs(span))) if self._kind == "J" else float(np.linalg.norm(span))
         if total < 1e-9:
@@ -542,16 +589,18 @@ class URArm:
         return float(np.clip(done / total, 0.0, 1.0))
 
     def _here(self) -> np.ndarray:
-        return self.tcp_pose().xyz if self._kind == "L" else self.joint_positions()
+        # motion() may be asked twice in a cycle; "at rest" needs two different states
+        return self._live_tcp().xyz if self._kind == "L" else self._live_q()
 
     def _at_target(self) -> bool:
         if self._target is None:
             return True
         if self._kind == "L":
             return (
-                float(np.linalg.norm(self.tcp_pose().xyz - self._target)) <= self.position_tolerance
+                float(np.linalg.norm(self._live_tcp().xyz - self._target))
+                <= self.position_tolerance
             )
-        return float(np.max(np.abs(self.joint_positions() - self._target))) <= self.joint_tolerance
+        return float(np.max(np.abs(self._live_q() - self._target))) <= self.joint_tolerance
 
     def motion(self) -> MotionState:
         """The current command: moving, fraction of the path done, and the error if it failed."""

@@ -326,7 +326,7 @@ def test_a_frozen_or_killed_controller_ends_the_run_with_exit_3(tmp_path: Path, 
     [
         ("protective", "arm", "protective stop"),
         ("silent 5", "arm", "state is stale"),
-        ("reset", "arm", "lost the RTDE connection"),
+        ("reset", "arm", "interface): the link was reset (the controller restarted"),
         ("script stop", "arm", "control script"),
         ("skin stop", "skin", "skin stream stopped"),
         ("gripper delay 1.5", "gripper at", "No response"),

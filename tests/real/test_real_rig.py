@@ -224,6 +224,7 @@ def test_protective_stop_stops_the_arm_then_faults(rig_env: dict) -> None:
     ):
         rig.advance(0.02)
     assert names(robot)[-1] == "stopL"
+    assert robot.calls[-1][1][1] is False  # the fault's stop is synchronous: it returns at rest
     with pytest.raises(RigFault):  # the fault sticks
         rig.advance(0.02)
     assert "protective stop" in rig.info()["faults"][0]

@@ -144,6 +144,25 @@ def test_async_move_linear_reports_progress_then_done(
     assert np.allclose(arm.tcp_pose().xyz, target.xyz, atol=1e-6)
 
 
+def test_a_cycle_reads_one_robot_state_and_motion_reads_the_live_one(
+    arm: URArm, robot: StandInRobot, clock: StepClock
+) -> None:
+    p0 = arm.tcp_pose()
+    target = p0.with_position(p0.xyz + np.array([0.0, 0.0, -0.05]))
+    arm.move_linear(target, 0.1, 0.8)
+    clock.t = 0.1
+    arm.begin_cycle()
+    q, tcp = arm.joint_positions(), arm.tcp_pose()
+    clock.t = 0.2  # the receive thread has a newer state; this cycle still judges the old one
+    assert np.array_equal(arm.joint_positions(), q) and np.array_equal(arm.tcp_pose().xyz, tcp.xyz)
+    assert tcp.xyz[2] == pytest.approx(p0.xyz[2] - 0.01, abs=1e-6)
+    assert arm.motion().progress == pytest.approx(0.4, abs=0.02)  # the motion: the live state
+    clock.t = 0.6
+    assert not arm.motion().moving  # "at rest" compares live states, not one snapshot twice
+    arm.begin_cycle()
+    assert np.allclose(arm.tcp_pose().xyz, target.xyz, atol=1e-6)
+
+
 def test_stop_uses_stopL_and_ends_the_motion_without_error(
     arm: URArm, robot: StandInRobot, clock: StepClock
 ) -> None:
@@ -151,7 +170,7 @@ def test_stop_uses_stopL_and_ends_the_motion_without_error(
     arm.move_linear(p0.with_position(p0.xyz + [0.2, 0, 0]), 0.1, 1.0)
     clock.t = 0.5
     arm.stop(3.0)
-    assert robot.calls[-1] == ("stopL", (3.0, False))
+    assert robot.calls[-1] == ("stopL", (3.0, True))
     st = arm.motion()
     assert not st.moving and st.error is None and 0.2 < st.progress < 0.3
 
@@ -163,7 +182,9 @@ def test_joint_moves_use_moveJ_and_stopJ(arm: URArm, robot: StandInRobot, clock:
     clock.t = 0.1
     assert arm.motion().moving
     arm.stop(2.5)
-    assert robot.calls[-1] == ("stopJ", (2.5, False))
+    assert robot.calls[-1] == ("stopJ", (2.5, True))  # asynchronous: the cycle goes on
+    arm.stop(2.5, wait=True)
+    assert robot.calls[-1] == ("stopJ", (2.5, False))  # the fault path's: returns at rest
 
 
 def test_protective_stop_is_detected_and_reported(
@@ -191,7 +212,10 @@ def test_lost_connection_is_reported_and_reconnect_never_resumes(
     arm.move_linear(p0.with_position(p0.xyz + [0.2, 0, 0]), 0.1, 1.0)
     clock.t = 0.3
     robot.drop_connection()
-    assert arm.health() == "lost the RTDE connection to the robot (receive interface)"
+    assert arm.health().startswith(
+        "lost the RTDE connection to the robot (receive interface): the link was reset (the "
+        "controller restarted"
+    )
     with pytest.raises(RigFault, match="stopL failed: RTDE: stopL: not connected"):
         arm.stop()
     n_moves = [c[0] for c in robot.calls].count("moveL")
