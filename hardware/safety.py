@@ -329,10 +329,9 @@ class Envelope:
         followed = line_path(q0, target.xyz, target.q, self.tool, self.tool_inv)
         if isinstance(followed, str):  # the arm would refuse it, or stop its program
             return LimitKind.PATH, followed
-        path = self.line_configs(q0, target)
-        if isinstance(path, str):
-            return None  # the arm itself cannot follow the line and says so
-        return self._body_problem(path, "on the line")
+        # the body along the knots the controller follows (1 cm apart or finer): no
+        # second inverse-kinematics sweep of the same line
+        return self._body_problem(followed[0], "on the line")
 
     def check_joints(
         self, q0: np.ndarray | None, q: np.ndarray, speed: float, accel: float
