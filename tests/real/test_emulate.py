@@ -147,17 +147,10 @@ def test_a_tree_runs_end_to_end_through_the_drivers(tmp_path: Path) -> None:
     """
     scene = tmp_path / "ideal.yaml"
     scene.write_text("profile: ideal\nobjects: [{type: can, xy: [0.0, 0.6]}]\n")
-    # examples/localize_only up to its centre estimate: its last step (ReturnUp, the
-    # Retreat after the localization) is not what this test is about, and through the
-    # drivers it was refused by the envelope in one run of about eight (its joint move
-    # out of the slow zone, from 14 cm up); that defect is reported in the CHANGELOG
-    text = (ROOT / "trees" / "examples" / "localize_only.yaml").read_text()
-    head, tail = text.split("      - behaviour: Retreat\n        name: ReturnUp\n")
-    assert not tail.strip()
-    tree = tmp_path / "localize_once.yaml"
-    tree.write_text(
-        head.replace("file: ../localize.yaml", f"file: {ROOT / 'trees' / 'localize.yaml'}")
-    )
+    # the whole tree, its last Retreat included: that joint move out of the slow zone was
+    # refused in one run of about eight while the rig's plan and its safety check read
+    # two robot states of one tick (they read one since)
+    tree = ROOT / "trees" / "examples" / "localize_only.yaml"
     emu = _RigEmulator(tmp_path, "--scene", str(scene))
     truth: dict = {}
     try:
