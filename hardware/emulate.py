@@ -18,7 +18,8 @@ wire (docs/real-robot.md, "Rehearsing on the emulator").
 
 Fault commands, one per line on stdin: the controller's (``silent S``,
 ``reset``, ``estop``, ``protective``, ``release``, ``script stop``, ``remote
-off|on``, ``speed F``: the speed slider), ``skin stop``, ``skin start``, ``gripper delay S`` (each Modbus
+off|on``, ``speed F``: the speed slider, ``text LEVEL MESSAGE``: an RTDE text
+message at UR's level), ``skin stop``, ``skin start``, ``gripper delay S`` (each Modbus
 reply takes S seconds), ``state`` (the controller's modes, the arm's joints, the
 active TCP offset and payload as JSON), ``truth`` (the simulation's ground truth as JSON) and
 ``quit``; the ground truth is printed when the emulator stops too. When stdin

@@ -41,8 +41,9 @@ emulator in the client's process deadlocks)::
 
 It prints ``ready HOST`` once listening and then reads fault commands, one per
 line, on stdin: ``silent SECONDS``, ``reset``, ``estop``, ``protective``,
-``release``, ``script stop``, ``remote off``, ``remote on``, ``state``
-(prints the emulated state as JSON) and ``quit``.
+``release``, ``script stop``, ``remote off``, ``remote on``, ``speed F``,
+``text LEVEL MESSAGE`` (an RTDE text message at UR's level to every RTDE client),
+``state`` (prints the emulated state as JSON) and ``quit``.
 """
 
 from __future__ import annotations
@@ -247,6 +248,8 @@ class ControllerEmulator:
         self._stop = threading.Event()
         self._conns: set[socket.socket] = set()
         self._conns_lock = threading.Lock()
+        #: The RTDE connections, each with the lock its packages are sent under.
+        self._rtde_clients: dict[socket.socket, threading.Lock] = {}
         self._input_owner: dict[str, int] = {}  # guarded by _conns_lock
         self._servers = [self._listen(RTDE_PORT), self._listen(DASHBOARD_PORT)]
         self._script_servers = [self._listen(port) for port in SCRIPT_PORTS]
@@ -325,6 +328,10 @@ class ControllerEmulator:
         if word == "protective":
             self.safety_stop(SafetyMode.PROTECTIVE_STOP, "protective stop")
             return "protective stop"
+        if word == "text" and rest and rest[0].isdigit():
+            level = rw.TextLevel(int(rest[0]))
+            sent = self.send_text(" ".join(rest[1:]) or level.name.lower(), level)
+            return f"text message ({level.name.lower()}) sent to {sent} RTDE client(s)"
         if word == "script" and rest == ["stop"]:
             self.end_program("the control script was stopped")
             return "control script stopped"
@@ -343,6 +350,25 @@ class ControllerEmulator:
                 st.speed_fraction = fraction
                 return f"speed slider at {100 * fraction:g} %"
         raise ValueError(f"unknown fault command {command!r}")
+
+    def send_text(self, message: str, level: rw.TextLevel = rw.TextLevel.INFO) -> int:
+        """Send an RTDE text message to every RTDE client; how many it reached.
+
+        The controller sends these (exceptions, errors, warnings, information) between
+        its data packages; a client must take them in its stream without losing it.
+        """
+        package = rw.text_message(message, "bt-blind emulator", level)
+        with self._conns_lock:
+            clients = list(self._rtde_clients.items())
+        sent = 0
+        for conn, lock in clients:
+            try:
+                with lock:
+                    conn.sendall(package)
+                sent += 1
+            except OSError:
+                pass
+        return sent
 
     def safety_stop(self, mode: int, why: str) -> None:
         """A protective or emergency stop: the arm halts at once and the program stops."""
@@ -404,6 +430,23 @@ class ControllerEmulator:
             target=self._stream, args=(conn, outputs, sending, send_lock), daemon=True
         )
         sender.start()
+        with self._conns_lock:
+            self._rtde_clients[conn] = send_lock
+        try:
+            self._rtde_requests(conn, outputs, inputs, sending, reply)
+        finally:
+            with self._conns_lock:
+                self._rtde_clients.pop(conn, None)
+
+    def _rtde_requests(
+        self,
+        conn: socket.socket,
+        outputs: dict[int, _Recipe],
+        inputs: dict[int, _Recipe],
+        sending: threading.Event,
+        reply: Callable[[int, bytes], None],
+    ) -> None:
+        """Answer one RTDE client's requests until it goes."""
         while not self._stop.is_set():
             kind, body = rw.read_package(conn)
             if kind == rw.Package.REQUEST_PROTOCOL_VERSION:

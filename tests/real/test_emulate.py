@@ -185,11 +185,16 @@ def test_the_paper_tree_clears_the_default_can_through_the_drivers(tmp_path: Pat
     """The product's main job as a user with a robot runs it: ``clear_table --rig real`` on
     the default scene (the realistic sensors), through ur_rtde, pymodbus and UDP. The can
     ends in the basket, the run ends SUCCESS, and the controller saw one clean end of the
-    program (no watchdog or protective stop)."""
+    program (no watchdog or protective stop). The controller's RTDE text messages, at each
+    of UR's levels, come mid-run and the run takes them in its stream."""
     emu = _RigEmulator(tmp_path)
     log = tmp_path / "run.jsonl"
     try:
         p = _run(emu.config, "clear_table", log, "--json", "--viz", "none")
+        assert _sweeping(p, emu, log) > 0.01, p.communicate()
+        for level in (3, 2, 1, 0):  # info, warning, error, exception
+            sent = emu.say(f"text {level} a controller message at level {level}")
+            assert sent.endswith("sent to 2 RTDE client(s)"), sent  # receive and control
         out, err = p.communicate(timeout=600)
         assert p.returncode == 0, (out[-2000:], err[-3000:])
         result = json.loads(out.strip().splitlines()[-1])

@@ -32,6 +32,11 @@ def test_wire_tables_follow_the_rtde_guide() -> None:
     assert len(blob) == 8 + 48 + 4 + 8
     assert rw.decode(types, blob) == [1.5, (1.0, 2.0, 3.0, 4.0, 5.0, 6.0), -7, 2**40]
     assert rw.package(rw.Package.CONTROL_PACKAGE_START)[:3] == b"\x00\x03S"
+    # a text message as the RTDE guide lays it out (protocol 2): message length, message,
+    # source length, source, warning level
+    msg = rw.text_message("joint limit near", "controller", rw.TextLevel.WARNING)
+    assert msg[:3] == bytes([0, 3 + 1 + 16 + 1 + 10 + 1]) + b"M"
+    assert msg[3:] == b"\x10joint limit near\x0acontroller\x02"
 
 
 def test_ur_rtde_receive_reads_the_simulated_arm(ur_emulator: _Emulator) -> None:
