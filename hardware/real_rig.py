@@ -270,9 +270,7 @@ class RealRig:
             begin()  # the guards see every F/T sample since the last cycle began
         problem: str | None = None
         try:
-            snapshot = getattr(self.raw_arm, "begin_cycle", None)
-            if snapshot is not None:
-                snapshot()  # one robot state for the whole cycle
+            self._read_state()  # one robot state for the whole cycle
             for part in (self.skin, self.gripper):
                 poll = getattr(part, "poll", None)
                 if poll is not None:
@@ -318,11 +316,18 @@ class RealRig:
         """
         self._trip_pending()
         try:
+            self._read_state()  # anew: the stop came after this cycle's checks
             problem = self._device_problem()
         except RigFault as exc:
             problem = str(exc)
         if problem is not None:
             self._trip(problem)
+
+    def _read_state(self) -> None:
+        """Read the robot's state for a new cycle (its health is judged once per cycle)."""
+        begin = getattr(self.raw_arm, "begin_cycle", None)
+        if begin is not None:
+            begin()
 
     def _trip_pending(self) -> None:
         """Raise the fault the host watchdog (or an earlier cycle) recorded, if any."""

@@ -138,6 +138,12 @@ class RGGripper:
         self._io = threading.Lock()
         self._poller: threading.Thread | None = None
         self._poll_stop = threading.Event()
+        #: With the poller: the writes the loop handed it, sent before its next read.
+        self._outbox: list[tuple[int, list[int]]] = []
+        self._outbox_lock = threading.Lock()
+        self._wake = threading.Event()  # a write to send: read no later than now
+        #: Why the device refused a write the poller sent, for the loop's next poll.
+        self._refused: str | None = None
         #: With the poller: no read for this long (s) is a fault of the gripper's link.
         self.stale_after = max(3.0 * timeout, 1.0)
 
@@ -171,6 +177,7 @@ class RGGripper:
     def close(self) -> None:
         """Stop the poller (bounded by one request's timeout) and close the connection."""
         self._poll_stop.set()
+        self._wake.set()
         if self._poller is not None:
             self._poller.join(self.timeout + 0.5)
         if self.client is not None:
@@ -179,8 +186,11 @@ class RGGripper:
     def start_polling(self, period: float = 0.02) -> None:
         """Read the state registers every ``period`` s on a daemon thread (until :meth:`close`).
 
-        The control loop then never waits on a read: :meth:`poll` and :meth:`state` take
-        the latest one. A read that fails marks the link dead, as in the loop.
+        The control loop then never waits on the Compute Box: :meth:`poll` and
+        :meth:`state` take the latest read, and a command's writes go to the poller,
+        which sends them before its next read (one request per register, each costing
+        the reply's latency: at 20 ms replies a grip sent from the loop held its cycle
+        110 ms). A request that fails marks the link dead, as in the loop.
         """
         if self._poller is not None:
             return
@@ -190,13 +200,41 @@ class RGGripper:
         self._poller.start()
 
     def _poll_loop(self, period: float) -> None:
-        while not self._poll_stop.wait(period) and self.dead is None:
-            t = self.clock.now()
+        while not self._poll_stop.is_set() and self.dead is None:
+            self._wake.wait(period)
+            self._wake.clear()
+            if self._poll_stop.is_set():
+                return
+            t = self.clock.now()  # before the writes: a command handed over later is newer
+            try:
+                self._flush()
+            except RigFault as exc:
+                self._refused = str(exc)  # the loop's next poll raises it
+                continue
             try:
                 status = RGStatus(self._read_state())
             except RigFault:
                 continue  # a dead link is reported by the loop's next poll; a refusal retried
             self.status, self._t_status = status, t
+
+    def _flush(self) -> None:
+        """Send the writes handed to the poller, in order."""
+        while True:
+            with self._outbox_lock:
+                if not self._outbox:
+                    return
+                address, values = self._outbox.pop(0)
+            self._write(address, values)
+
+    def _send(self, address: int, values: list[int]) -> None:
+        """Write registers: now, or with the poller, by handing the write to it."""
+        if self._poller is None:
+            self._write(address, values)
+            return
+        self._alive()
+        with self._outbox_lock:
+            self._outbox.append((address, list(values)))
+        self._wake.set()
 
     def _read(self, address: int) -> int:
         """One holding register (function 3, count 1)."""
@@ -219,19 +257,20 @@ class RGGripper:
         """Consecutive registers from ``address``, one request each (function 6)."""
         from pymodbus.exceptions import ModbusException
 
-        for i, value in enumerate(values):
-            a = address + i
-            self._alive()
-            try:
-                with self._io:
+        with self._io:  # the whole command at once: a stop never lands inside a grip
+            for i, value in enumerate(values):
+                a = address + i
+                self._alive()
+                try:
                     rr = self.client.write_register(a, int(value), device_id=self.unit)
-            except (ModbusException, OSError) as exc:
-                self.dead = f"gripper at {self.where}: writing register {a} failed: {exc}"
-                raise RigFault(self.dead) from None
-            if rr.isError():
-                raise RigFault(
-                    f"gripper at {self.where}: the device refused the write to register {a}: {rr}"
-                )
+                except (ModbusException, OSError) as exc:
+                    self.dead = f"gripper at {self.where}: writing register {a} failed: {exc}"
+                    raise RigFault(self.dead) from None
+                if rr.isError():
+                    raise RigFault(
+                        f"gripper at {self.where}: the device refused the write to register "
+                        f"{a}: {rr}"
+                    )
 
     def _alive(self) -> None:
         if self.dead is not None:
@@ -262,8 +301,10 @@ class RGGripper:
         if self.client is None:
             raise RigFault(f"gripper at {self.where}: not connected")
         if self._poller is not None:
-            if self.dead is not None:  # the poller's read failed: that is the fault
+            if self.dead is not None:  # the poller's request failed: that is the fault
                 raise RigFault(self.dead)
+            if self._refused is not None:
+                raise RigFault(self._refused)
             age = self.clock.now() - self._t_status
             if age > self.stale_after:
                 raise RigFault(
@@ -272,9 +313,9 @@ class RGGripper:
                 )
             assert self.status is not None
             if self._pending is not None and self._fresh() and not self.status.busy:
-                self._write(reg.TARGET_FORCE, list(self._pending))
+                self._send(reg.TARGET_FORCE, list(self._pending))
                 self._pending = None
-                self._t_cmd = self.clock.now()
+                self._t_cmd = self.clock.now()  # after the hand-over: see _poll_loop
             return self.status
         self.status = RGStatus(self._read_state())
         self._t_status = self.clock.now()
@@ -305,19 +346,21 @@ class RGGripper:
         self._force = f
         status = self.status if self.status is not None else self.poll()
         if status.busy:
-            self._write(reg.CONTROL, [reg.CMD_STOP])
+            self._send(reg.CONTROL, [reg.CMD_STOP])
             self._pending = values
         else:
-            self._write(reg.TARGET_FORCE, list(values))
+            self._send(reg.TARGET_FORCE, list(values))
             self._pending = None
-        self._t_cmd = self.clock.now()
+        self._t_cmd = self.clock.now()  # after the hand-over: see _poll_loop
         if self._poller is None:
             self._t_status = -1e9  # the next state() reads fresh registers
 
     def stop(self) -> None:
         """Stop the jaws where they are (and drop a queued grip)."""
         self._pending = None
-        self._write(reg.CONTROL, [reg.CMD_STOP])
+        with self._outbox_lock:
+            self._outbox.clear()  # a grip handed to the poller and not sent yet never is
+        self._write(reg.CONTROL, [reg.CMD_STOP])  # at once, from the caller (the fault path)
         if self._poller is None:
             self._t_status = -1e9
         else:
@@ -336,6 +379,7 @@ class RGGripper:
         busy = (
             s.busy
             or self._pending is not None
+            or bool(self._outbox)  # handed to the poller, not sent yet
             or (in_grace and not s.grip_detected)
             or not self._fresh()  # the poller's latest read began before the last command
         )

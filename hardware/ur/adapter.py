@@ -316,6 +316,9 @@ class URArm:
         self._last_fraction = 1.0
         self._last_here: np.ndarray | None = None
         self._snapshot: tuple[np.ndarray, Pose] | None = None  # this cycle's state
+        self._cycle = 0  # control cycles begun
+        self._health_cycle = -1  # the cycle whose health is kept in _health
+        self._health: str | None = None
         self._configure()
 
     def _configure(self) -> None:
@@ -335,7 +338,20 @@ class URArm:
     # ------------------------------------------------------------------ health
 
     def health(self) -> str | None:
-        """Why the arm cannot move now (lost connection, protective/emergency stop, dead script), or None."""
+        """Why the arm cannot move now (lost connection, protective/emergency stop, dead script), or None.
+
+        Judged once per control cycle (:meth:`begin_cycle`): the rig's checks, the
+        motion's progress and a command sent in the same tick share one answer, from
+        the state the cycle read (outside a cycle, every call judges anew).
+        """
+        if self._snapshot is not None and self._health_cycle == self._cycle:
+            return self._health
+        health = self._judge_health()
+        if self._snapshot is not None:
+            self._health_cycle, self._health = self._cycle, health
+        return health
+
+    def _judge_health(self) -> str | None:
         try:
             for name, part in (("receive", self.receive), ("control", self.control)):
                 if not part.isConnected():
@@ -430,6 +446,7 @@ class URArm:
         """Re-open both interfaces and re-apply settings; the interrupted command stays aborted."""
         if not self._done:
             self._abort("aborted: the connection to the robot was lost; the motion is not resumed")
+        self._health_cycle = -1  # judge the new link anew
         try:
             ok = bool(self.receive.reconnect()) and bool(self.control.reconnect())
         except RuntimeError:
@@ -456,6 +473,7 @@ class URArm:
         one and checked against the other is refused by a hair).
         """
         self._snapshot = None
+        self._cycle += 1
         for _ in range(3):
             q = _call("getActualQ", self.receive.getActualQ)
             tcp = _call("getActualTCPPose", self.receive.getActualTCPPose)

@@ -239,6 +239,12 @@ def test_with_the_poller_the_loop_sends_no_read_and_trusts_no_state_from_before_
             g.poll()
             g.state()
         assert rg_server.requests == before
+        # nor does a command: its writes go to the poller, sent before its next read
+        g.move(0.1, 20.0)
+        assert rg_server.requests == before and g._outbox and g.state().busy
+        # a stop is sent at once, from the caller, and a grip not yet sent never is
+        g.stop()
+        assert rg_server.requests > before and not g._outbox
         # no read for longer than stale_after: the loop's poll trips, naming the gripper
         clock.t += g.stale_after + 0.1
         with pytest.raises(RigFault, match=r"gripper at 127\.0\.0\.1.*no state read"):

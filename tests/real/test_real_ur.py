@@ -163,6 +163,19 @@ def test_a_cycle_reads_one_robot_state_and_motion_reads_the_live_one(
     assert np.allclose(arm.tcp_pose().xyz, target.xyz, atol=1e-6)
 
 
+def test_health_is_judged_once_per_cycle(arm: URArm, robot: StandInRobot) -> None:
+    assert arm.health() is None
+    robot.protective_stop()
+    assert "protective stop" in arm.health()  # outside a cycle: every call judges anew
+    robot.protective_stopped = False
+    arm.begin_cycle()
+    assert arm.health() is None
+    robot.protective_stop()
+    assert arm.health() is None  # the cycle's answer, from the state it read
+    arm.begin_cycle()
+    assert "protective stop" in arm.health()
+
+
 def test_stop_uses_stopL_and_ends_the_motion_without_error(
     arm: URArm, robot: StandInRobot, clock: StepClock
 ) -> None:
