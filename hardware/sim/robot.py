@@ -136,6 +136,8 @@ class _Command:
     stop_joints: bool = False
     #: Once a joint-space stop acts, the command's progress stays where it was.
     progress_at_stop: float | None = None
+    #: The deceleration of the stop under way (m/s^2 along the path, or rad/s^2).
+    stop_decel: float = 0.0
 
     def __post_init__(self) -> None:
         # plain lists: the set-point is interpolated at every substep, where numpy's
@@ -347,9 +349,13 @@ class SimArm:
         rest in the same time, the fastest at ``decel`` (rad/s^2): the set-point goes on
         along the joints' present direction, so a linear move's tool leaves its line a
         little while it stops.
+
+        A stop while one is under way replaces it, as a UR controller's does (ur_rtde's
+        script kills its stop thread and runs the new stop): from where the set-point is
+        then, at the new deceleration. A second stop like the first changes nothing.
         """
         cmd = self._cmd
-        if cmd is None or cmd.stopping:
+        if cmd is None:
             return
         try:
             a = float(decel)
@@ -357,10 +363,15 @@ class SimArm:
             a = 2.0
         if not math.isfinite(a) or a <= 0:
             a = 2.0
+        if cmd.stopping and (cmd.stop_decel, cmd.stop_joints) == (a, bool(joints)):
+            return
         t = self._now() + self.stop_latency
+        if cmd.stop_at is not None:  # the first stop is not acting yet: it acts as this one
+            t = cmd.stop_at[0]
         if cmd.profile.at(t - cmd.t0)[2]:
             return
         cmd.stopping = True
+        cmd.stop_decel = a
         cmd.stop_at = (t, a)
         cmd.stop_joints = bool(joints)
         if self.stop_latency <= 0:
@@ -377,7 +388,8 @@ class SimArm:
         if cmd.stop_joints:
             q0, qd0 = self._setpoint(s, v, cmd)
             v0 = max(abs(x) for x in qd0)
-            cmd.progress_at_stop = min(1.0, s / cmd.L) if cmd.L > 0 else 1.0
+            if cmd.progress_at_stop is None:  # a second stop: the path's progress stays
+                cmd.progress_at_stop = min(1.0, s / cmd.L) if cmd.L > 0 else 1.0
             half = 0.5 * v0 / a  # the stop takes v0 / a; each joint covers half its speed x that
             L = max(v0 * half, 1e-12)
             cmd.knots = np.array([q0, [q + qd * half for q, qd in zip(q0, qd0)]])  # noqa: B905

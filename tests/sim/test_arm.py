@@ -134,6 +134,25 @@ def test_a_joint_stop_decelerates_the_joints_and_keeps_near_the_line(rig: SimRig
     assert not st.moving and st.error is None and st.progress == pytest.approx(progress, abs=0.02)
 
 
+def test_a_second_stop_replaces_the_first_from_where_the_arm_is(rig: SimRig) -> None:
+    """As ur_rtde's script kills its stop thread for a new stop: a harder stop after 0.1 s
+    of a gentle one ends the motion at the gentle stop's speed then, at the new rate."""
+    at_stop = _one_second_into_a_line(rig)
+    rig.arm.stop(0.5)  # gentle: 4 cm to rest from 0.2 m/s
+    for _ in range(5):
+        rig.advance(DT)  # 0.1 s: the set-point slowed to 0.15 m/s, 1.75 cm on
+    rig.arm.stop(0.5)  # the same again changes nothing
+    rig.arm.stop(3.0)  # then 0.15**2 / 6 = 0.375 cm more
+    run_motion(rig, 2.0)
+    rig.advance(0.2)
+    travelled = float(np.linalg.norm(rig.arm.tcp_pose().xyz - at_stop))
+    expected = 0.2 * 0.1 - 0.5 * 0.5 * 0.1**2 + 0.15**2 / (2 * 3.0)
+    assert travelled == pytest.approx(expected, rel=0.3)
+    assert travelled < 0.75 * 0.2**2 / (2 * 0.5)  # well short of the gentle stop alone (4 cm)
+    st = rig.arm.motion()
+    assert not st.moving and st.error is None
+
+
 def test_unreachable_and_invalid_commands_are_refused(rig: SimRig) -> None:
     q0 = rig.arm.joint_positions()
     far = Pose((0.0, 2.5, 0.5), (1.0, 0.0, 0.0, 0.0))
