@@ -16,7 +16,7 @@ import pytest
 
 from hardware.airskin import UdpSkinReceiver, UdpSkinSender
 from hardware.onrobot import RGRegisterModel, RGSimServer
-from tests.real.emulators import ur_emulator  # noqa: F401 - the emulated UR controller fixture
+from tests.real.emulators import emulated_rig_slot, ur_emulator  # noqa: F401 - fixtures
 
 EXAMPLE_CONFIG = Path(__file__).resolve().parents[2] / "configs" / "ur10e_airskin.yaml"
 

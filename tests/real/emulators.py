@@ -7,6 +7,7 @@ loopback), so tests run side by side on ur_rtde's fixed ports.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import random
@@ -96,18 +97,48 @@ def emulated_config(tmp_path: Path) -> tuple[Path, str]:
 #: 250 ms watchdog ends a run that no test meant to end.
 RIG_LOCK = Path(tempfile.gettempdir()) / "bt-blind-rig-emulator.lock"
 
+_slot_depth = 0  # how deep this process holds RIG_LOCK
+
+
+@contextlib.contextmanager
+def rig_slot() -> Iterator[None]:
+    """Hold :data:`RIG_LOCK` (once per process: a holder may enter it again)."""
+    global _slot_depth
+    if _slot_depth:
+        _slot_depth += 1
+        try:
+            yield
+        finally:
+            _slot_depth -= 1
+        return
+    import fcntl
+
+    with RIG_LOCK.open("w") as lock:  # closing the file releases the lock
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        _slot_depth = 1
+        try:
+            yield
+        finally:
+            _slot_depth = 0
+
+
+@pytest.fixture
+def emulated_rig_slot() -> Iterator[None]:
+    """The rig slot, taken in the test's setup: the wait for it is the setup's time in
+    ``--durations``, not the test's own."""
+    with rig_slot():
+        yield
+
 
 class RigEmulator:
     """``bt-blind emulate`` on a config of this test's own; stdin commands.
 
-    Waits for :data:`RIG_LOCK` first, and holds it until :meth:`close`.
+    Holds the rig slot (:func:`rig_slot`) until :meth:`close` or :meth:`kill`.
     """
 
     def __init__(self, tmp_path: Path, *args: str) -> None:
-        import fcntl
-
-        self._lock = RIG_LOCK.open("w")
-        fcntl.flock(self._lock, fcntl.LOCK_EX)
+        self._slot = contextlib.ExitStack()
+        self._slot.enter_context(rig_slot())
         self.config, self.host = emulated_config(tmp_path)
         err = tmp_path / "emulate.stderr"
         with err.open("w") as stderr:
@@ -121,7 +152,9 @@ class RigEmulator:
             )
         self.ready = self.proc.stdout.readline()
         self.stderr = err
-        assert self.ready.startswith("ready:"), (self.ready, err.read_text()[-2000:])
+        if not self.ready.startswith("ready:"):
+            self.kill()  # and free the slot for the next rig
+            raise AssertionError((self.ready, err.read_text()[-2000:]))
 
     def program_stops(self) -> list[str]:
         """Why the controller stopped each control program so far (its log, in order)."""
@@ -143,7 +176,7 @@ class RigEmulator:
             self.proc.kill()
             self.proc.wait(10)
         finally:
-            self._lock.close()
+            self._slot.close()
 
     def close(self) -> dict:
         """Quit (and let the next emulated rig start); the ground truth it printed."""
@@ -153,5 +186,5 @@ class RigEmulator:
             self.proc.kill()
             return {}
         finally:
-            self._lock.close()  # closing the file releases the lock
+            self._slot.close()
         return json.loads(out.split("truth: ", 1)[1])

@@ -22,6 +22,9 @@ from hardware.rig_config import load_rig_config  # noqa: E402
 from hardware.sim.fidelity import profile_defaults  # noqa: E402
 from tests.real.emulators import ROOT, RigEmulator  # noqa: E402
 
+#: The emulated rigs run one at a time; each test waits for its turn in its setup.
+pytestmark = pytest.mark.usefixtures("emulated_rig_slot")
+
 
 def _calibrate(config: Path, *args: str) -> dict:
     p = subprocess.run(

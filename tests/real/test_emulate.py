@@ -24,6 +24,9 @@ from tests.real.emulators import emulated_config as _config  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 
+#: The emulated rigs run one at a time; each test waits for its turn in its setup.
+pytestmark = pytest.mark.usefixtures("emulated_rig_slot")
+
 
 def _check_rig(config: Path, *extra: str) -> tuple[int, dict]:
     p = subprocess.run(
