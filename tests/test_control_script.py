@@ -127,10 +127,12 @@ def test_handshake_ready_busy_done_then_ready_after_the_clear() -> None:
     assert _state(regs) == READY
     _send(regs, Command.MOVEL, [0.1, 0.2, 0.3, 3.14, 0, 0, 0.25, 1.2], [1])
     script.step()
-    assert _state(regs) == DONE
-    assert robot.calls == [("movel", [0.1, 0.2, 0.3, 3.14, 0.0, 0.0], 0.25, 1.2)]
+    assert _state(regs) == DONE  # answered first: the move thread plans the motion after
+    assert robot.calls == []
     progress = regs["output_int_register_2"]
     assert progress & 32768  # an async operation runs
+    script.step()  # the move thread's movel starts
+    assert robot.calls == [("movel", [0.1, 0.2, 0.3, 3.14, 0.0, 0.0], 0.25, 1.2)]
     script.step()  # the command stays in the register until the client clears it: not run twice
     assert len(robot.calls) == 1 and _state(regs) == DONE
     _send(regs, Command.NO_CMD)
@@ -139,6 +141,21 @@ def test_handshake_ready_busy_done_then_ready_after_the_clear() -> None:
     robot.is_moving = False
     script.step()
     assert not regs["output_int_register_2"] & 32768  # finished
+
+
+def test_an_asynchronous_move_the_controller_refuses_stops_the_program_after_its_answer() -> None:
+    """The move thread plans the motion: a line through a singularity is answered DONE,
+    then the thread's movel stops the program, as the controller's does."""
+    script, regs, robot, _clock, _stamps, ended = _script()
+    robot.refuse = "the line passes through a singularity at 89 % of the way"
+    _send(regs, Command.MOVEL, [0.1, 0.2, 0.3, 3.14, 0, 0, 0.25, 1.2], [1])
+    script.step()
+    assert _state(regs) == DONE and not ended
+    script.step()
+    assert ended == [
+        "movel: the line passes through a singularity at 89 % of the way; program stopped"
+    ]
+    assert not regs["output_int_register_2"] & 32768  # the operation ended with the program
 
 
 def test_a_synchronous_stop_is_done_when_the_arm_is_at_rest() -> None:

@@ -195,6 +195,9 @@ class ControlScript:
         self._watchdog_from = 0.0
         self._executing = False
         self._pending: Callable[[], bool] | None = None
+        #: The move thread of an asynchronous move, not yet started: the script answers
+        #: the command first (signal_done_with_cmd) and plans the motion in the thread.
+        self._move_thread: Callable[[], None] | None = None
         self._async_running = False
         #: An asynchronous stop's thread is running.
         self._stop_thread = False
@@ -249,6 +252,7 @@ class ControlScript:
         self.ended = reason
         self.text(reason)
         self._pending = None
+        self._move_thread = None
         if self._async_running or self._stop_thread:
             self._async_running = self._stop_thread = False
             self._write_async(-1)
@@ -262,6 +266,11 @@ class ControlScript:
         self._check_watchdog()
         if self.ended is not None:
             return
+        if self._move_thread is not None:  # the move thread runs (before any new command)
+            start, self._move_thread = self._move_thread, None
+            start()
+            if self.ended is not None:
+                return
         if (self._async_running or self._stop_thread) and not self.robot.moving():
             self._async_running = self._stop_thread = False
             self._write_async(-1)  # signal_async_operation_finished()
@@ -430,17 +439,25 @@ class ControlScript:
         if self._async_running:  # stop_async_move(): the running move thread is killed
             self._async_running = False
             self._write_async(-1)
+        name = "movej" if cmd == Command.MOVEJ else "movel"
         start = r.move_joints if cmd == Command.MOVEJ else r.move_linear
-        why = start(target, speed, accel)
-        if why is not None:
-            self.end(f"{'movej' if cmd == Command.MOVEJ else 'movel'}: {why}; program stopped")
-            return
+
+        def run_move() -> None:
+            why = start(target, speed, accel)
+            if why is not None:  # the controller's own refusal stops the program
+                self.end(f"{name}: {why}; program stopped")
+
         if asynchronous:
+            # ur_rtde's script: `move_thrd = run move_thread()`, then
+            # signal_done_with_cmd(); the motion is planned in the thread, after the answer
             self._async_running = True
             self._write_async(0)  # signal_async_operation_started()
+            self._move_thread = run_move
             self._done()
         else:
-            self._wait(lambda: not r.moving())
+            run_move()
+            if self.ended is None:
+                self._wait(lambda: not r.moving())
 
 
 def _fmt(values: list[float]) -> str:
