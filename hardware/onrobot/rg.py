@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import logging
 import threading
+from collections.abc import Callable
 from typing import Any
 
 from hardware.clock import WallClock
@@ -238,39 +239,43 @@ class RGGripper:
 
     def _read(self, address: int) -> int:
         """One holding register (function 3, count 1)."""
-        from pymodbus.exceptions import ModbusException
-
-        self._alive()
-        try:
-            with self._io:
-                rr = self.client.read_holding_registers(address, count=1, device_id=self.unit)
-        except (ModbusException, OSError) as exc:
-            self.dead = f"gripper at {self.where}: reading register {address} failed: {exc}"
-            raise RigFault(self.dead) from None
-        if rr.isError():
-            raise RigFault(
-                f"gripper at {self.where}: the device refused the read of register {address}: {rr}"
+        with self._io:
+            rr = self._request(
+                "reading",
+                "the read of",
+                address,
+                lambda: self.client.read_holding_registers(address, count=1, device_id=self.unit),
             )
         return int(rr.registers[0])
 
     def _write(self, address: int, values: list[int]) -> None:
         """Consecutive registers from ``address``, one request each (function 6)."""
-        from pymodbus.exceptions import ModbusException
-
         with self._io:  # the whole command at once: a stop never lands inside a grip
             for i, value in enumerate(values):
-                a = address + i
-                self._alive()
-                try:
-                    rr = self.client.write_register(a, int(value), device_id=self.unit)
-                except (ModbusException, OSError) as exc:
-                    self.dead = f"gripper at {self.where}: writing register {a} failed: {exc}"
-                    raise RigFault(self.dead) from None
-                if rr.isError():
-                    raise RigFault(
-                        f"gripper at {self.where}: the device refused the write to register "
-                        f"{a}: {rr}"
-                    )
+                a, v = address + i, int(value)
+                self._request(
+                    "writing",
+                    "the write to",
+                    a,
+                    lambda a=a, v=v: self.client.write_register(a, v, device_id=self.unit),
+                )
+
+    def _request(self, doing: str, refused: str, address: int, send: Callable[[], Any]) -> Any:
+        """One Modbus request (the caller holds ``_io``): a failed one marks the link dead,
+        a refused one is a RigFault of its own."""
+        from pymodbus.exceptions import ModbusException
+
+        self._alive()
+        try:
+            rr = send()
+        except (ModbusException, OSError) as exc:
+            self.dead = f"gripper at {self.where}: {doing} register {address} failed: {exc}"
+            raise RigFault(self.dead) from None
+        if rr.isError():
+            raise RigFault(
+                f"gripper at {self.where}: the device refused {refused} register {address}: {rr}"
+            )
+        return rr
 
     def _alive(self) -> None:
         if self.dead is not None:
