@@ -316,18 +316,14 @@ class RGGripper:
                     f"gripper at {self.where}: no state read for {age:.1f} s (limit "
                     f"{self.stale_after:.1f} s; the Compute Box stopped answering?)"
                 )
-            assert self.status is not None
-            if self._pending is not None and self._fresh() and not self.status.busy:
-                self._send(reg.TARGET_FORCE, list(self._pending))
-                self._pending = None
-                self._t_cmd = self.clock.now()  # after the hand-over: see _poll_loop
-            return self.status
-        self.status = RGStatus(self._read_state())
-        self._t_status = self.clock.now()
-        if self._pending is not None and not self.status.busy:
-            self._write(reg.TARGET_FORCE, list(self._pending))
+        else:
+            self.status = RGStatus(self._read_state())
+            self._t_status = self.clock.now()
+        assert self.status is not None
+        if self._pending is not None and self._fresh() and not self.status.busy:
+            self._send(reg.TARGET_FORCE, list(self._pending))
             self._pending = None
-            self._t_cmd = self.clock.now()
+            self._t_cmd = self.clock.now()  # after the hand-over: see _poll_loop
         return self.status
 
     def _fresh(self) -> bool:

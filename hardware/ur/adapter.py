@@ -368,7 +368,7 @@ class URArm:
                 return stale
             if not self.control.isProgramRunning():
                 return "the ur_rtde control script is not running on the controller"
-        except RuntimeError as exc:
+        except (RuntimeError, RigFault) as exc:
             return f"reading the robot's state failed: {exc}"
         return None
 
@@ -394,13 +394,13 @@ class URArm:
         between the reads (judge the next one)."""
         if self.tcp_offset is None:
             return None
-        q = self.receive.getActualQ()
-        got = np.asarray(self.receive.getActualTCPPose()[:3], dtype=float)
-        if list(self.receive.getActualQ()) != list(q):
+        state = self._snapshot if self._snapshot is not None else self._read_state()
+        if state is None:
             return None
+        q, tcp = state
         tool = Pose.from_ur(self.tcp_offset)
-        want = kin.fk(np.asarray(q, dtype=float), kin.pose_to_matrix(tool.xyz, tool.q))[:3, 3]
-        return float(np.linalg.norm(want - got))
+        want = kin.fk(q, kin.pose_to_matrix(tool.xyz, tool.q))[:3, 3]
+        return float(np.linalg.norm(want - np.asarray(tcp.xyz, dtype=float)))
 
     def _tcp_mismatch(self) -> str | None:
         """Why the controller's TCP is not the config's (FK against its actual TCP), or None."""
@@ -475,11 +475,18 @@ class URArm:
         self._snapshot = None
         self._cycle += 1
         for _ in range(3):
-            q = _call("getActualQ", self.receive.getActualQ)
-            tcp = _call("getActualTCPPose", self.receive.getActualTCPPose)
-            if list(_call("getActualQ", self.receive.getActualQ)) == list(q):
-                self._snapshot = (np.asarray(q, dtype=float), Pose.from_ur(tcp))
+            self._snapshot = self._read_state()
+            if self._snapshot is not None:
                 return
+
+    def _read_state(self) -> tuple[np.ndarray, Pose] | None:
+        """The joints and the TCP of one RTDE state; None when a newer state came
+        between the reads."""
+        q = _call("getActualQ", self.receive.getActualQ)
+        tcp = _call("getActualTCPPose", self.receive.getActualTCPPose)
+        if list(_call("getActualQ", self.receive.getActualQ)) != list(q):
+            return None
+        return np.asarray(q, dtype=float), Pose.from_ur(tcp)
 
     def _live_tcp(self) -> Pose:
         return Pose.from_ur(_call("getActualTCPPose", self.receive.getActualTCPPose))
