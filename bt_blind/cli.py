@@ -25,7 +25,15 @@ from collections.abc import Mapping, Sequence
 from typing import Any, TextIO
 
 from bt_blind import __version__
-from bt_blind.errors import EXIT_INVALID, BtBlindError, ConfigError, TreeLoadErrors, UsageError
+from bt_blind.errors import (
+    EXIT_INVALID,
+    BtBlindError,
+    ConfigError,
+    HardwareError,
+    TreeLoadErrors,
+    UsageError,
+)
+from bt_blind.supervise import is_supervised, supervise, wants_supervisor
 from hardware.errors import HardwareInputError
 
 __all__ = ["main", "build_parser", "SUBCOMMAND_MODULES", "parse_sets", "run_observers"]
@@ -194,11 +202,19 @@ def _cmd_run(args: argparse.Namespace) -> int:
     )
     if args.speed_scale != 1.0 and getattr(rig, "arm", None) is not None:
         rig.arm.speed_scale = args.speed_scale
+    runner: Runner | None = None
+    fault: HardwareError | None = None
     try:
         runner = Runner(tree, rig, rate_hz=args.rate, max_time=args.max_time, observers=observers)
         result = runner.run()
+    except HardwareError as exc:  # the arm is stopped; its result still goes out with --json
+        fault = exc
     finally:
         rig.close()
+    if fault is not None:
+        if args.json and runner is not None and runner.result is not None:
+            print(json.dumps(runner.result.to_json()), file=out, flush=True)
+        raise fault
     if args.json:
         print(json.dumps(result.to_json()), file=out, flush=True)
     else:
@@ -570,9 +586,16 @@ def _take_termination() -> None:
         if taken:
             return
         taken.append(signum)
+        if signum == signal.SIGINT:
+            raise KeyboardInterrupt()
         raise Terminated(f"terminated ({signal.Signals(signum).name})")
 
-    for sig in (signal.SIGTERM, getattr(signal, "SIGHUP", None)):
+    signals = [signal.SIGTERM, getattr(signal, "SIGHUP", None)]
+    if is_supervised():
+        # the child of a supervised run gets Ctrl-C from the terminal and its
+        # supervisor's SIGTERM: the first of them interrupts, the other is ignored
+        signals.append(signal.SIGINT)
+    for sig in signals:
         if sig is not None:
             signal.signal(sig, interrupt)
 
@@ -601,11 +624,18 @@ def main(argv: Sequence[str] | None = None) -> int:
 def entry() -> None:
     """The ``bt-blind`` command: :func:`main`, then exit with its code.
 
+    A run on the robot runs in a child process of the same command
+    (:mod:`bt_blind.supervise`): a crash inside a driver library then still ends
+    as a rig fault, exit 3, with the controller's program stopped.
+
     After a run that opened the real robot's drivers the process ends with
     ``os._exit`` once everything is printed and flushed: ur_rtde's threads may
     crash the interpreter's shutdown after a broken link, and the exit code that
     scripts read must stay the documented one.
     """
+    argv = sys.argv[1:]
+    if wants_supervisor(argv):  # a run on the robot: in a child, so a crash is a fault
+        sys.exit(supervise(argv))
     code = main()
     from hardware.real_rig import ur_opened
 

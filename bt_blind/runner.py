@@ -37,12 +37,30 @@ from bt_blind.events import Event, EventLog, _jsonable
 from bt_blind.loader import LoadedTree, NodeInfo, load_tree
 from hardware.interfaces import RigFault
 
-__all__ = ["Runner", "RunResult", "run_tree", "EXIT_INTERRUPTED", "exit_code_for"]
+__all__ = [
+    "Runner",
+    "RunResult",
+    "run_tree",
+    "EXIT_INTERRUPTED",
+    "exit_code_for",
+    "fault_device",
+]
 
 #: Exit code of an interrupted run (Ctrl-C or a stop request), as shells report SIGINT.
 EXIT_INTERRUPTED = 130
 
 _EXIT = {"SUCCESS": 0, "FAILURE": 1, "TIMEOUT": 1, "INTERRUPTED": EXIT_INTERRUPTED, "FAULT": 3}
+
+
+#: The devices a rig fault's message may start with ("arm: ...", "gripper at IP:PORT: ...").
+_DEVICES = ("arm", "skin", "gripper", "watchdog")
+
+
+def fault_device(message: str) -> str | None:
+    """The device a rig fault's message names first (``arm``, ``skin``, ``gripper``,
+    ``watchdog``), or None."""
+    words = message.split(":", 1)[0].split()
+    return words[0] if words and words[0] in _DEVICES else None
 
 
 def exit_code_for(status: str) -> int:
@@ -218,6 +236,18 @@ class Runner:
         except Exception:  # safe_stop must never mask the real outcome
             pass
 
+    def _doing(self) -> str | None:
+        """The path of the behaviour that ran when the run stopped (the tree's tip), or None."""
+        try:
+            node = self.root.tip()
+        except Exception:  # a report on the way out: never in the fault's way
+            return None
+        names = []
+        while node is not None:
+            names.append(node.name)
+            node = node.parent
+        return "/".join(reversed(names)) or None
+
     def _reason(self, status: str) -> str | None:
         if status == "FAILURE":
             failures = self.events.of_kind("failure")
@@ -291,6 +321,7 @@ class Runner:
         except RigFault as e:
             self._safe_stop()
             message = str(e) or type(e).__name__
+            doing = self._doing()
             self.events.emit(
                 Event(self.rig_time() + self.rig_start, "fault", "runner", message, {})
             )
@@ -298,9 +329,15 @@ class Runner:
             self._safe_stop()
             self._shutdown_tree()
             self.result = self._result("FAULT", f"rig fault: {message}")
+            self.result.info["fault"] = {
+                "device": fault_device(message),
+                "message": message,
+                "doing": doing,
+            }
             self._notify("on_finish", self.result)
-            told = message.endswith("stopped)")  # the rig already says it stopped the arm
-            suffix = "" if told else " (the robot was stopped)"
+            # how the rig's stop went (a real rig says; a simulated arm always stops)
+            how = getattr(self.rig, "stopped_how", None) or "the arm was stopped"
+            suffix = "" if e.stopped is not None else f" ({how})"
             raise HardwareError(f"rig fault: {message}{suffix}") from e
         except BaseException:
             self._safe_stop()

@@ -47,7 +47,13 @@ class RigFault(RuntimeError):
     """A hardware or simulator fault: protective stop, lost connection, physics error.
 
     The rig stops the robot before raising it; the CLI maps it to exit code 3.
+    ``stopped`` says how the rig stopped it, in words, when the message already
+    says so (the real rig's faults); None leaves that to whoever reports it.
     """
+
+    def __init__(self, message: str = "", *, stopped: str | None = None) -> None:
+        super().__init__(message)
+        self.stopped = stopped
 
 
 # --------------------------------------------------------------------------- rotations

@@ -20,7 +20,9 @@ frames through the touch detectors, gripper registers, arm and skin health,
 the force guard) and then waits on the wall clock until the cycle's deadline.
 Any fault (protective stop, lost connection, a stale skin stream, a tripped
 gripper safety circuit, an unexpected exception in a driver) stops the arm
-first and then raises RigFault (the CLI exits with code 3). A host watchdog
+first and then raises RigFault (the CLI exits with code 3). A stop the RTDE
+link cannot carry is sent as the dashboard server's ``stop``, never through a
+reconnect (which would start a new control program). A host watchdog
 thread stops the arm if the control loop stalls (no ``advance`` for
 ``watchdog.timeout`` s while the arm moves); the next ``advance`` raises.
 Ctrl-C reaches the runner, which calls :meth:`RealRig.safe_stop`.
@@ -41,6 +43,7 @@ from hardware.interfaces import Arm, Clock, ForceTorque, Gripper, RigFault, Skin
 from hardware.rig_config import RigConfig, load_rig_config
 from hardware.safe_arm import SafeArm
 from hardware.safety import Envelope, tool_matrix
+from hardware.ur.dashboard import dashboard_stop
 
 __all__ = ["RealRig", "DryRunRig", "make_real_rig", "envelope_for"]
 
@@ -48,6 +51,20 @@ __all__ = ["RealRig", "DryRunRig", "make_real_rig", "envelope_for"]
 #: How far (kg) the controller's payload may be from ``robot.payload`` before the rig stops:
 #: the controller reports back the value it was given, so any larger gap is another payload.
 PAYLOAD_TOLERANCE = 0.05
+#: How a fault's stop reached the robot, said with the fault: the arm's own stop was
+#: sent; or the RTDE link could not carry it and the dashboard server ended the program;
+#: or neither answered, and the control program's RTDE watchdog (the config's
+#: ``robot.watchdog_hz``) stops it.
+STOPPED_BY_HOST = "the arm was stopped"
+STOPPED_BY_DASHBOARD = (
+    "the arm's stop could not be sent; the program was stopped through the dashboard server"
+)
+NOT_STOPPED_BY_HOST = (
+    "no stop could be sent: the controller does not answer; its RTDE watchdog stops the program"
+)
+#: How long (s) the fault path waits for the dashboard server's ``stop`` when the RTDE
+#: link cannot carry one (a frozen controller accepts the connection and never answers).
+DASHBOARD_STOP_TIMEOUT = 1.0
 
 
 def envelope_for(config: RigConfig) -> Envelope:
@@ -122,6 +139,7 @@ class RealRig:
         skin: Skin,
         clock: WallClock | None = None,
         on_close: Callable[[], None] | None = None,
+        program_stop: Callable[[], str] | None = None,
     ) -> None:
         self.config = config
         self.clock = clock or WallClock()
@@ -132,9 +150,14 @@ class RealRig:
         self.workspace: Workspace = config.workspace
         self.arm: Arm = SafeArm(arm, envelope=envelope_for(config), ft=ft, clock=self.clock)
         self.faults: list[str] = []
+        #: What each stop by ``program_stop`` gave (the dashboard's ``stop``), in words.
+        self.program_stops: list[str] = []
         self.overruns = 0
         self.cycles = 0
         self._on_close = on_close
+        self._program_stop = program_stop
+        self._program_stop_sent = False
+        self._stopped_how = STOPPED_BY_HOST  # how the last safe_stop stopped the arm
         self._deadline: float | None = None
         self._fault: str | None = None
         self._closed = False
@@ -214,8 +237,11 @@ class RealRig:
                 if arm is None:  # the arm was never made: the raw interface, bounded
                     bounded(control.disconnect, 2.0)
                 elif arm.control.dead is None:
-                    try:
+                    try:  # refused, without a reconnect, on a link found down
                         arm.control.stopScript()
+                    except RuntimeError:
+                        pass
+                    try:
                         arm.control.disconnect()
                     except RuntimeError:
                         pass
@@ -252,7 +278,14 @@ class RealRig:
             close_opened()
             raise RigFault(f"connecting the real rig failed: {type(exc).__name__}: {exc}") from exc
         return cls(
-            config, arm=arm, ft=ft, gripper=gripper, skin=skin, clock=clock, on_close=disconnect
+            config,
+            arm=arm,
+            ft=ft,
+            gripper=gripper,
+            skin=skin,
+            clock=clock,
+            on_close=disconnect,
+            program_stop=lambda: dashboard_stop(rc.ip, DASHBOARD_STOP_TIMEOUT),
         )
 
     # ------------------------------------------------------------------ Rig protocol
@@ -282,7 +315,8 @@ class RealRig:
                     self.arm.poll()  # the force guard
                     self._moving = bool(self.arm.motion().moving)
                 except RigFault as exc:  # named by its device, as the health checks are
-                    raise RigFault(f"arm: {exc}") from None
+                    said = str(exc)
+                    raise RigFault(said if said.startswith("arm: ") else f"arm: {said}") from None
         except RigFault as exc:
             problem = str(exc)
         except Exception as exc:
@@ -337,13 +371,14 @@ class RealRig:
             self._trip(pending)
 
     def _trip(self, message: str) -> None:
-        """Stop everything, remember the fault, raise it."""
+        """Stop everything, remember the fault, raise it (saying how the arm was stopped)."""
         self.safe_stop()
         with self._lock:
             self._fault = message
             if not self.faults or self.faults[-1] != message:
                 self.faults.append(message)
-        raise RigFault(f"{message} (the arm was stopped)")
+            stopped = self._stopped_how
+        raise RigFault(f"{message} ({stopped})", stopped=stopped)
 
     def safe_stop(self) -> None:
         """Stop the arm (and a moving gripper) now; never raises.
@@ -363,19 +398,29 @@ class RealRig:
         decel = self.config.limits.stop_decel
         try:
             _stop_and_wait(self.raw_arm, decel)
-        except Exception:  # a lost link: reconnect only to send the stop
-            try:
-                if (
-                    getattr(self.raw_arm, "link_dead", None) is None  # not to a mute one
-                    and getattr(self.raw_arm, "reconnect", None) is not None
-                    and self.raw_arm.reconnect()
-                ):
-                    _stop_and_wait(self.raw_arm, decel)
-            except Exception:
-                pass
+            how = STOPPED_BY_HOST
+        except Exception:  # the link cannot carry it: never a reconnect (a new program)
+            with self._lock:  # once: the program it ends does not start again by itself
+                first = not self._program_stop_sent
+                self._program_stop_sent = True
+            if self._program_stop is not None and first:
+                outcome = self._program_stop()
+                with self._lock:
+                    self.program_stops.append(outcome)
+            with self._lock:
+                sent = "stopped" in self.program_stops
+            how = STOPPED_BY_DASHBOARD if sent else NOT_STOPPED_BY_HOST
+        with self._lock:
+            self._stopped_how = how
         if gripper is not None:
             gripper.join(self.config.gripper.timeout + 0.5)
         self._moving = False
+
+    @property
+    def stopped_how(self) -> str:
+        """How the last :meth:`safe_stop` reached the robot, in words (see :data:`STOPPED_BY_HOST`)."""
+        with self._lock:
+            return self._stopped_how
 
     def _stop_gripper(self) -> None:
         try:

@@ -119,7 +119,7 @@ def test_hardware_fault_exits_3(capsys, monkeypatch):
     assert rc == 3
     assert (
         err.strip()
-        == "bt-blind: error: rig fault: lost connection to the robot (the robot was stopped)"
+        == "bt-blind: error: rig fault: lost connection to the robot (the arm was stopped)"
     )
 
 

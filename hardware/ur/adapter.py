@@ -151,6 +151,10 @@ def connect_ur(ip: str, *, frequency: float = 500.0, timeout: float = 3.0) -> tu
     return control, receive
 
 
+class LinkDown(RuntimeError):
+    """A command not sent because the RTDE link was found down (see :class:`Serialized`)."""
+
+
 class Serialized:
     """A ur_rtde interface whose calls take turns, on one worker thread, each bounded in time.
 
@@ -168,12 +172,20 @@ class Serialized:
     #: Calls allowed longer than :attr:`timeout` (seconds). A synchronous stop waits for
     #: rest, within ``timeout`` too: 0.5 s from 1 rad/s at stopJ's 2 rad/s^2.
     SLOW = {"stopScript": 2.0, "disconnect": 2.0, "reconnect": 5.0}
+    #: The calls sent whatever the link's state. ur_rtde sends every other command
+    #: through ``sendCommand``, which reconnects when it finds the link down and so
+    #: uploads a new control program: one with the installation's TCP and payload and
+    #: no RTDE watchdog. Those calls are sent only while ``isConnected()`` holds.
+    LINK_FREE = frozenset({"isConnected", "disconnect", "reconnect"})
 
     def __init__(self, inner: Any, timeout: float = 1.0) -> None:
         self._inner = inner
         self.timeout = float(timeout)
         #: Why the interface stopped answering (a call that did not return), or None.
         self.dead: str | None = None
+        #: Why commands are no longer sent (the link was found down), or None; an
+        #: explicit ``reconnect()`` that succeeds clears it.
+        self.down: str | None = None
         self._jobs: queue.SimpleQueue = queue.SimpleQueue()
         self._worker = threading.Thread(target=self._serve, name="ur-rtde-calls", daemon=True)
         self._worker.start()
@@ -193,19 +205,37 @@ class Serialized:
             done.set()
 
     def call(self, name: str, fn: Any, *args: Any, **kwargs: Any) -> Any:
-        """Run ``fn(*args, **kwargs)`` on the worker; RuntimeError past its bound or when dead."""
+        """Run ``fn(*args, **kwargs)`` on the worker; RuntimeError past its bound, when
+        dead, or (a command) when the link is down."""
         if self.dead is not None:
             raise RuntimeError(f"not sent: {self.dead}")
+        linked = name not in self.LINK_FREE
+        if linked and self.down is not None:
+            raise LinkDown(f"not sent: {self.down}")
         done, box = threading.Event(), []
-        self._jobs.put((fn, args, kwargs, done, box))
+        job = (self._on_link, (fn, *args)) if linked else (fn, args)
+        self._jobs.put((*job, kwargs, done, box))
         limit = self.SLOW.get(name, self.timeout)
         if not done.wait(limit):
             self.dead = f"{name} did not return within {limit:g} s (the controller does not answer)"
             raise RuntimeError(self.dead)
         ok, value = box[0]
         if ok:
+            if name == "reconnect" and value:
+                self.down = None
             return value
         raise value
+
+    def _on_link(self, fn: Any, *args: Any, **kwargs: Any) -> Any:
+        # on the worker, right before the call: no other call of ours comes between
+        is_connected = getattr(self._inner, "isConnected", None)
+        if is_connected is not None and not is_connected():
+            self.down = (
+                "the RTDE link is down (a command now would make ur_rtde reconnect and "
+                "start a new control program)"
+            )
+            raise LinkDown(self.down)
+        return fn(*args, **kwargs)
 
     def __getattr__(self, name: str) -> Any:
         attr = getattr(self._inner, name)
@@ -225,11 +255,16 @@ def serialized(interface: Any) -> Serialized:
 
 
 def _call(what: str, fn: Any, *args: Any) -> Any:
-    """Call a ur_rtde method, turning its RuntimeError into a RigFault."""
+    """Call a ur_rtde method, turning its RuntimeError into a RigFault named by the arm
+    (a link found down is said as the lost link it is)."""
     try:
         return fn(*args)
     except RuntimeError as exc:
-        raise RigFault(f"UR: {what} failed: {exc}") from None
+        if isinstance(exc, LinkDown):
+            raise RigFault(
+                f"arm: {what} not sent: lost the RTDE connection to the robot{_RESTART}"
+            ) from None
+        raise RigFault(f"arm: {what} failed: {exc}") from None
 
 
 #: What a lost link means for the run, said with it.
@@ -325,15 +360,15 @@ class URArm:
         if self.tcp_offset is not None and not _call(
             "setTcp", self.control.setTcp, self.tcp_offset
         ):
-            raise RigFault(f"UR: the controller refused the TCP offset {self.tcp_offset}")
+            raise RigFault(f"arm: the controller refused the TCP offset {self.tcp_offset}")
         if self.payload is not None and not _call(
             "setPayload", self.control.setPayload, self.payload, []
         ):
-            raise RigFault(f"UR: the controller refused the payload {self.payload} kg")
+            raise RigFault(f"arm: the controller refused the payload {self.payload} kg")
         if self.watchdog_hz is not None and not _call(
             "setWatchdog", self.control.setWatchdog, float(self.watchdog_hz)
         ):
-            raise RigFault("UR: the controller refused to enable the RTDE watchdog")
+            raise RigFault("arm: the controller refused to enable the RTDE watchdog")
 
     # ------------------------------------------------------------------ health
 
@@ -736,7 +771,7 @@ class URForceTorque:
     def _raw(self) -> np.ndarray:
         v = np.asarray(_call("getActualTCPForce", self.receive.getActualTCPForce), dtype=float)
         if v.shape != (6,) or not np.all(np.isfinite(v)):
-            raise RigFault(f"UR: getActualTCPForce returned {v.tolist()}, not 6 finite numbers")
+            raise RigFault(f"arm: getActualTCPForce returned {v.tolist()}, not 6 finite numbers")
         return v
 
     def wrench(self) -> Wrench:

@@ -7,7 +7,8 @@ arm is. Its ``.control`` and ``.receive`` objects have ur_rtde 1.6's method
 names and parameter names (``moveL(pose, speed=0.25, acceleration=1.2,
 asynchronous=False)``, ...), record every call in ``robot.calls``, and can be
 made to fail like a robot does: :meth:`StandInRobot.protective_stop`,
-:meth:`StandInRobot.drop_connection`, :meth:`StandInRobot.kill_script`,
+:meth:`StandInRobot.drop_connection` (after which a command reconnects by
+itself, as ur_rtde's does), :meth:`StandInRobot.kill_script`,
 an external force on the wrist (``robot.external_force``).
 
 Time comes from ``time_fn`` (default: the monotonic clock) so tests can step it.
@@ -75,7 +76,8 @@ class StandInRobot:
         self.streaming = False
 
     def drop_connection(self) -> None:
-        """The network goes away: both interfaces report disconnected, commands raise."""
+        """The link resets: both interfaces report disconnected until a command or
+        ``reconnect()`` opens it again (with a new control program)."""
         self._halt()
         self.connected = False
 
@@ -155,9 +157,20 @@ class StandInRobot:
             "q1": q1,
         }
 
-    def _need_link(self, name: str) -> None:
-        if not self.connected:
+    def _need_link(self, name: str, *, command: bool = True) -> None:
+        """A command on a dropped link does what ur_rtde's ``sendCommand`` does: it
+        reconnects and uploads a new control program, which runs with the
+        installation's TCP (the flange) and payload and no RTDE watchdog (recorded as
+        ``"ur_rtde reconnect"``). Without ``allow_reconnect``, or for a read, it raises."""
+        if self.connected:
+            return
+        if not (command and self.allow_reconnect):
             raise RuntimeError(f"RTDE: {name}: not connected to the robot")
+        self.calls.append(("ur_rtde reconnect", (name,)))
+        self.connected = self.program_running = True
+        self.tool = np.eye(4)
+        self.payload = None
+        self.watchdog_hz = None
 
 
 class StandInControl:
@@ -217,7 +230,7 @@ class StandInControl:
 
     def getAsyncOperationProgress(self) -> int:
         """>= 0 while an async operation runs, < 0 (toggling -1/-2) when it has finished."""
-        self._r._need_link("getAsyncOperationProgress")
+        self._r._need_link("getAsyncOperationProgress", command=False)
         return self._r.progress()
 
     def zeroFtSensor(self) -> bool:

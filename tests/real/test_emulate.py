@@ -7,6 +7,7 @@ of this test's own, so tests can run side by side.
 from __future__ import annotations
 
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -75,8 +76,15 @@ def test_check_rig_reads_all_three_emulated_devices(tmp_path: Path) -> None:
 
 
 def _run(
-    config: Path, tree: str, log: Path, *extra: str, timeout: float = 150.0
+    config: Path,
+    tree: str,
+    log: Path,
+    *extra: str,
+    timeout: float = 150.0,
+    session: bool = False,
 ) -> subprocess.Popen:
+    """``bt-blind run TREE --rig real`` on the emulated rig; ``session``: in a process
+    group of its own, as a terminal's foreground job (a Ctrl-C reaches the group)."""
     return subprocess.Popen(
         [
             sys.executable,
@@ -96,6 +104,7 @@ def _run(
         stderr=subprocess.PIPE,
         text=True,
         cwd=ROOT,
+        start_new_session=session,
     )
 
 
@@ -289,6 +298,47 @@ def test_a_clean_run_ends_the_control_script_and_sigterm_stops_the_arm(tmp_path:
         stops = emu.program_stops()
         assert stops == ["Received stop script!"] * 2, stops  # never the RTDE watchdog
         assert _comes_to_rest(emu)
+
+        # Ctrl-C in a terminal reaches the whole foreground job: the command and the run
+        # it supervises each get SIGINT (and the run its supervisor's SIGTERM): one stop.
+        log = tmp_path / "ctrl-c.jsonl"
+        p = _run(emu.config, "clear_table", log, session=True)
+        moving = _sweeping(p, emu, log)
+        assert p.poll() is None and moving > 0.01, p.communicate()
+        os.killpg(p.pid, signal.SIGINT)
+        out, err = p.communicate(timeout=30)
+        assert p.returncode == 130, (out, err)
+        assert "INTERRUPTED" in out and "Traceback" not in err, (out, err)
+        assert emu.program_stops() == ["Received stop script!"] * 3, emu.program_stops()
+        assert _comes_to_rest(emu)
+    finally:
+        emu.close()
+
+
+def test_a_run_that_crashes_is_a_fault_and_its_program_is_stopped(tmp_path: Path) -> None:
+    """A native crash in a driver library (ur_rtde's own reconnect thread can take the
+    process down with SIGSEGV after a link reset) cannot be caught in the process: the
+    command runs the tree in a child and reports the child's death as a rig fault, exit
+    3, with the controller's program stopped through its dashboard server."""
+    emu = _RigEmulator(tmp_path)
+    try:
+        log = tmp_path / "run.jsonl"
+        p = _run(emu.config, "clear_table", log, "--json", "--viz", "none")
+        moving = _sweeping(p, emu, log)
+        assert p.poll() is None and moving > 0.01, p.communicate()
+        children = Path(f"/proc/{p.pid}/task/{p.pid}/children").read_text().split()
+        assert len(children) == 1, children  # the run itself, under the command
+        os.kill(int(children[0]), signal.SIGSEGV)
+        out, err = p.communicate(timeout=30)
+        assert p.returncode == 3, (out, err)
+        lines = [line for line in err.strip().splitlines() if line.startswith("bt-blind")]
+        assert len(lines) == 1, err
+        assert "rig fault: the run's process died of SIGSEGV" in lines[0], lines
+        assert "stopped through its dashboard server" in lines[0], lines
+        result = json.loads(out.strip().splitlines()[-1])
+        assert result["status"] == "FAULT" and result["exit_code"] == 3, result
+        assert emu.program_stops() == ["dashboard: stop"], emu.program_stops()
+        assert _comes_to_rest(emu)
     finally:
         emu.close()
 
@@ -298,7 +348,8 @@ def test_a_frozen_or_killed_controller_ends_the_run_with_exit_3(tmp_path: Path, 
     """The emulator (controller, Compute Box and skin in one process) stops mid-sweep:
     SIGSTOP, a link that stays open and says nothing, or SIGKILL, connections reset.
     The run stops, exits 3 and names the device it saw fail, in one line; no call
-    into the drivers holds it (measured: 2.5 s frozen, 1.75 s killed)."""
+    into the drivers holds it (measured: 3.0-3.1 s frozen, 1.1 s killed). The line says how
+    the stop went: on a frozen controller neither the arm's stop nor the dashboard's answers."""
     emu = _RigEmulator(tmp_path)
     log = tmp_path / "run.jsonl"
     p = _run(emu.config, "clear_table", log)
@@ -313,7 +364,12 @@ def test_a_frozen_or_killed_controller_ends_the_run_with_exit_3(tmp_path: Path, 
         lines = [line for line in err.strip().splitlines() if line.startswith("bt-blind")]
         assert len(lines) == 1 and "rig fault: " in lines[0], err
         assert any(d in lines[0] for d in ("gripper at", "arm:", "skin:")), lines[0]
-        assert "(the arm was stopped)" in lines[0] and "Traceback" not in err
+        stopped = (
+            "(the arm was stopped)",  # the stop went out before the link went
+            "the program was stopped through the dashboard server)",
+            "no stop could be sent: the controller does not answer; its RTDE watchdog stops",
+        )
+        assert any(s in lines[0] for s in stopped) and "Traceback" not in err, lines[0]
     finally:
         if p.poll() is None:
             p.kill()
@@ -339,7 +395,7 @@ def test_a_fault_mid_scan_stops_the_arm_and_exits_3(
     emu = _RigEmulator(tmp_path)
     try:
         log = tmp_path / "run.jsonl"
-        p = _run(emu.config, "clear_table", log)
+        p = _run(emu.config, "clear_table", log, "--json", "--viz", "none")
         moving = _sweeping(p, emu, log)
         assert p.poll() is None, p.communicate()
         assert moving > 0.01  # the arm was moving when the fault came
@@ -347,9 +403,23 @@ def test_a_fault_mid_scan_stops_the_arm_and_exits_3(
         out, err = p.communicate(timeout=30)
         assert p.returncode == 3, (out, err)
         lines = [line for line in err.strip().splitlines() if line.startswith("bt-blind")]
-        assert len(lines) == 1 and f"rig fault: {device}" in lines[0] and words in lines[0], err
-        assert "Traceback" not in err
+        assert len(lines) == 1 and "rig fault: " in lines[0] and "Traceback" not in err, err
+        result = json.loads(out.strip().splitlines()[-1])  # --json: the result, on a fault too
+        assert result["status"] == "FAULT" and result["exit_code"] == 3, result
         assert _comes_to_rest(emu)
+        stops = emu.program_stops()
+        if fault != "reset" or "died of" not in lines[0]:
+            assert f"rig fault: {device}" in lines[0] and words in lines[0], err
+            assert result["info"]["fault"]["device"] == device.split()[0], result
+            assert result["info"]["fault"]["doing"], result  # the behaviour that ran
+        if fault == "reset":
+            # The rig sends nothing on a link it found down and never reconnects; ur_rtde
+            # reconnects by itself (its receive thread, or a command under way when the
+            # link broke) and may start a new program. Every program that ran was stopped
+            # by the host (the dashboard's stop or stopScript), none by the watchdog; a
+            # crash of ur_rtde's reconnect thread is a fault too (the supervisor's line).
+            assert stops and stops[-1] in ("dashboard: stop", "Received stop script!"), stops
+            assert not any("watchdog" in why for why in stops), stops
     finally:
         emu.close()
 

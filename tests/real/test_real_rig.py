@@ -121,8 +121,24 @@ def rig_env(rg_server: RGSimServer, loopback_config) -> Iterator[dict]:
         stale_timeout=1.0,  # generous on a loaded machine; the stale test waits it out
     )
     time.sleep(0.05)
-    rig = RealRig(config, arm=arm, ft=ft, gripper=gripper, skin=skin, clock=clock)
+    dashboard: list[str] = []  # the program stops sent (by the dashboard server, on a robot)
+
+    def program_stop() -> str:
+        dashboard.append("stop")
+        robot.kill_script()
+        return "stopped"
+
+    rig = RealRig(
+        config,
+        arm=arm,
+        ft=ft,
+        gripper=gripper,
+        skin=skin,
+        clock=clock,
+        program_stop=program_stop,
+    )
     env = {
+        "dashboard": dashboard,
         "rig": rig,
         "robot": robot,
         "stream": stream,
@@ -294,18 +310,32 @@ def test_a_controller_tcp_that_is_not_the_configs_stops_the_arm(rig_env: dict) -
     assert names(robot)[-1] == "stopL"
 
 
-def test_lost_connection_reconnects_only_to_stop_then_faults(rig_env: dict) -> None:
+def test_a_lost_link_stops_the_program_by_the_dashboard_never_by_a_reconnect(
+    rig_env: dict,
+) -> None:
+    """A command on a dropped link would make ur_rtde reconnect and upload a new control
+    program (the installation's TCP and payload, no watchdog): the rig sends none, and
+    stops the program through the dashboard server instead."""
     rig, robot = rig_env["rig"], rig_env["robot"]
     p = rig.arm.tcp_pose()
     rig.arm.move_linear(p.with_position(p.xyz + [0.1, 0.0, 0.0]), 0.1, 1.0)
     rig.advance(0.02)
-    moves = names(robot).count("moveL")
+    n_calls = len(robot.calls)
     robot.drop_connection()
-    with pytest.raises(RigFault, match="lost the RTDE connection"):
+    with pytest.raises(
+        RigFault,
+        match=r"lost the RTDE connection.*\(the arm's stop could not be sent; the program was "
+        r"stopped through the dashboard server\)$",
+    ):
         rig.advance(0.02)
-    tail = names(robot)[-6:]
-    assert "reconnect" in tail and tail[-1] == "stopL"
-    assert names(robot).count("moveL") == moves  # the motion was not resumed
+    for _ in range(3):  # the next cycles and the rig's own stop send nothing either
+        with pytest.raises(RigFault):
+            rig.advance(0.02)
+    rig.safe_stop()
+    assert robot.calls[n_calls:] == [] and robot.connected is False
+    assert rig_env["dashboard"] and rig.program_stops[0] == "stopped"
+    rig.close()  # closing sends nothing on the dropped link either
+    assert robot.calls[n_calls:] == [] and robot.connected is False
 
 
 def test_a_stale_skin_stream_stops_the_arm(rig_env: dict) -> None:

@@ -229,8 +229,11 @@ def test_lost_connection_is_reported_and_reconnect_never_resumes(
         "lost the RTDE connection to the robot (receive interface): the link was reset (the "
         "controller restarted"
     )
-    with pytest.raises(RigFault, match="stopL failed: RTDE: stopL: not connected"):
-        arm.stop()
+    with pytest.raises(RigFault, match=r"arm: stopL not sent: lost the RTDE connection"):
+        arm.stop()  # not sent: ur_rtde's sendCommand would reconnect (a new program)
+    with pytest.raises(RigFault, match="arm: kickWatchdog not sent: lost the RTDE connection"):
+        arm.kick()  # refused at once from then on
+    assert "ur_rtde reconnect" not in [c[0] for c in robot.calls]
     n_moves = [c[0] for c in robot.calls].count("moveL")
     assert arm.reconnect() is True
     assert arm.health() is None

@@ -96,3 +96,32 @@ def test_ur_rtde_dashboard_client_talks_to_the_emulated_dashboard(ur_emulator: _
         assert not d.isInRemoteControl()
     finally:
         d.disconnect()
+
+
+def test_dashboard_stop_ends_the_program_and_says_why_when_it_cannot(
+    ur_emulator: _Emulator,
+) -> None:
+    """The fault path's stop when the RTDE link cannot carry one: the dashboard's ``stop``
+    through ur_rtde's client, answered in words and never raising."""
+    from hardware.ur.dashboard import dashboard_stop
+
+    assert dashboard_stop(ur_emulator.host, 2.0) == "stopped"  # a run's: see test_emulate
+    ur_emulator.say("remote off")  # PolyScope refuses it in local control
+    assert dashboard_stop(ur_emulator.host, 2.0).startswith("not sent: RuntimeError")
+
+
+def test_dashboard_stop_is_bounded_on_a_controller_that_never_answers() -> None:
+    """A frozen controller accepts the connection and says nothing: the call returns at its
+    bound with the reason, leaving only a daemon thread behind."""
+    import socket
+
+    from hardware.ur.dashboard import DASHBOARD_PORT, dashboard_stop
+
+    host = "127.0.0.9"
+    with socket.create_server((host, DASHBOARD_PORT)) as server:
+        server.listen()
+        started = time.monotonic()
+        outcome = dashboard_stop(host, 0.5)
+        took = time.monotonic() - started
+    assert outcome.startswith("not sent:"), outcome
+    assert took < 30.0  # generous: the event (it returned), not its time
