@@ -274,6 +274,9 @@ _RESTART = (
     "the run does not go on"
 )
 
+#: How many operation ids ur_rtde's control script counts through (7 bits) before it wraps.
+_OPERATION_IDS = 128
+
 #: Checks in a row (control cycles) a payload mismatch must last before :meth:`URArm.health`
 #: reports it.
 PAYLOAD_CYCLES = 3
@@ -354,6 +357,12 @@ class URArm:
         self._cycle = 0  # control cycles begun
         self._health_cycle = -1  # the cycle whose health is kept in _health
         self._health: str | None = None
+        # The control program's asynchronous operations (ur_rtde's script numbers each
+        # one it starts, 7 bits, from 0 in every new program): the id when we began,
+        # the operations we sent and those the program has started since.
+        self._op_base: int | None = None
+        self._ops_sent = 0
+        self._ops_seen = 0
         self._configure()
 
     def _configure(self) -> None:
@@ -369,6 +378,7 @@ class URArm:
             "setWatchdog", self.control.setWatchdog, float(self.watchdog_hz)
         ):
             raise RigFault("arm: the controller refused to enable the RTDE watchdog")
+        self._op_base, self._ops_sent, self._ops_seen = self._operation_id(), 0, 0
 
     # ------------------------------------------------------------------ health
 
@@ -398,7 +408,12 @@ class URArm:
             mode = int(self.receive.getSafetyMode())
             if mode not in (1, 2):
                 return f"the robot's safety mode is '{_SAFETY_MODES.get(mode, mode)}'"
-            stale = self._stale() or self._tcp_mismatch() or self._payload_mismatch()
+            stale = (
+                self._stale()
+                or self._tcp_mismatch()
+                or self._payload_mismatch()
+                or self._program_restarted()
+            )
             if stale is not None:
                 return stale
             if not self.control.isProgramRunning():
@@ -466,6 +481,41 @@ class URArm:
             "its control program restarted with the installation's (and without the RTDE "
             "watchdog)"
         )
+
+    def _operation_id(self) -> int | None:
+        """The control program's latest asynchronous operation id, or None where the
+        interface does not report it (ur_rtde before 1.5's ``getAsyncOperationProgressEx``)."""
+        ex = getattr(self.control, "getAsyncOperationProgressEx", None)
+        if ex is None:
+            return None
+        return int(_call("getAsyncOperationProgressEx", ex).operationId())
+
+    def _program_restarted(self) -> str | None:
+        """Why the control program is not the one we configured (it numbers its
+        asynchronous operations from 0 again), or None.
+
+        Each asynchronous move or stop we send starts one operation, numbered by the
+        script (mod 128). An id more operations ahead of the last one seen than we have
+        sent since means the count started again: a new program, which runs without the
+        RTDE watchdog whatever its TCP and payload. A restart that lands the count where
+        ours stands (one chance in 128) is not seen this way.
+        """
+        if self._op_base is None:
+            return None
+        op = self._operation_id()
+        if op is None:
+            return None
+        ahead = (op - self._op_base - self._ops_seen) % _OPERATION_IDS
+        if ahead > self._ops_sent - self._ops_seen:
+            expected = (self._op_base + self._ops_seen) % _OPERATION_IDS
+            sent = self._ops_sent - self._ops_seen
+            return (
+                f"the control program restarted: its operation count is {op}, where the "
+                f"program this run configured stands at {expected} (with {sent} more sent); "
+                "a new program runs without the config's RTDE watchdog"
+            )
+        self._ops_seen += ahead
+        return None
 
     @property
     def link_dead(self) -> str | None:
@@ -591,6 +641,7 @@ class URArm:
         self._progress_before = int(
             _call("getAsyncOperationProgress", self.control.getAsyncOperationProgress)
         )
+        self._ops_sent += 1  # counted sent whatever the answer: the script may start it
         ok = _call("moveL", self.control.moveL, target.to_ur(), float(speed), float(accel), True)
         if not ok:
             self._abort("the controller rejected the moveL command")
@@ -608,6 +659,7 @@ class URArm:
         self._progress_before = int(
             _call("getAsyncOperationProgress", self.control.getAsyncOperationProgress)
         )
+        self._ops_sent += 1
         ok = _call(
             "moveJ", self.control.moveJ, [float(v) for v in qa], float(speed), float(accel), True
         )
@@ -629,6 +681,7 @@ class URArm:
         """
         self._stopped = True
         asynchronous = not wait
+        self._ops_sent += asynchronous  # an asynchronous stop runs as an operation too
         if self._kind == "J":
             _call("stopJ", self.control.stopJ, max(float(decel), 2.0), asynchronous)
         else:

@@ -335,6 +335,14 @@ class ControllerEmulator:
         if word == "script" and rest == ["stop"]:
             self.end_program("the control script was stopped")
             return "control script stopped"
+        if word == "script" and rest == ["restart"]:
+            with self._script_lock:
+                text = self._script_text
+            if text is None or self.robot is None:
+                return "no control script to restart"
+            tool = (list(self.robot.tcp_offset()), self.robot.payload)
+            self.load_program(text, installation=tool)
+            return "control script restarted (the installation's TCP and payload: the active ones)"
         with st.lock:
             if word == "release":  # the test harness's: at once, whatever stopped it
                 st.safety_mode, st.robot_mode = SafetyMode.NORMAL, RobotMode.RUNNING
@@ -538,8 +546,15 @@ class ControllerEmulator:
                 self.load_program(buf)
                 buf = ""
 
-    def load_program(self, text: str) -> None:
-        """Start a program sent to the script port (it replaces the running one)."""
+    def load_program(
+        self, text: str, *, installation: tuple[list[float], Any] | None = None
+    ) -> None:
+        """Start a program sent to the script port (it replaces the running one).
+
+        ``installation``: the TCP (a UR pose) and payload ``(mass, cog)`` the new program
+        starts with, for a controller whose installation equals a client's tool (default:
+        :data:`INSTALLATION_TCP`, :data:`INSTALLATION_PAYLOAD`).
+        """
         if not is_control_script(text):
             print(
                 "controller: a program other than ur_rtde's control script was sent; "
@@ -557,8 +572,9 @@ class ControllerEmulator:
         # A new program starts from the installation: its TCP (the flange here) and
         # payload, and no RTDE watchdog (a fresh ControlScript has none) until the
         # client sets them again, as a real controller does after a reconnect.
-        self.robot.set_tcp(list(INSTALLATION_TCP))
-        self.robot.set_payload(INSTALLATION_PAYLOAD, [0.0, 0.0, 0.0])
+        tcp, payload = installation or (list(INSTALLATION_TCP), (INSTALLATION_PAYLOAD, [0.0] * 3))
+        self.robot.set_tcp(list(tcp))
+        self.robot.set_payload(*payload)
         script = ControlScript(
             self.state.registers,
             self.state.lock,

@@ -27,7 +27,7 @@ import numpy as np
 
 from hardware.interfaces import Pose, quat_slerp
 
-__all__ = ["StandInRobot", "StandInControl", "StandInReceive"]
+__all__ = ["StandInRobot", "StandInControl", "StandInReceive", "StandInAsyncStatus"]
 
 _HOME_Q = (-1.5708, -1.2, 1.6, -1.97, -1.5708, 0.0)
 
@@ -58,6 +58,9 @@ class StandInRobot:
         self.payload: float | None = None
         self.watchdog_hz: float | None = None
         self.watchdog_kicks = 0
+        #: The control program's asynchronous operation id (ur_rtde's script: +1 for each
+        #: operation it starts, mod 128, from 0 in every new program).
+        self.operation_id = 0
         self._progress_done = -1
         self._motion: dict | None = None
         self.control = StandInControl(self)
@@ -80,6 +83,14 @@ class StandInRobot:
         ``reconnect()`` opens it again (with a new control program)."""
         self._halt()
         self.connected = False
+
+    def restart_program(self) -> None:
+        """The control program starts again with no link dropped and an installation whose
+        TCP and payload equal the config's: only its operation count (from 0) and the lost
+        RTDE watchdog tell."""
+        self._halt()
+        self.operation_id = 0
+        self.watchdog_hz = None
 
     def kill_script(self) -> None:
         """The ur_rtde control script stops on the controller."""
@@ -126,9 +137,14 @@ class StandInRobot:
         self.update()
         return 0 if self._motion is not None else self._progress_done
 
+    def start_operation(self) -> None:
+        """An asynchronous operation starts (a move or an asynchronous stop)."""
+        self.operation_id = (self.operation_id + 1) % 128
+
     def start_linear(self, pose: list[float], speed: float) -> None:
         """Begin a straight-line TCP motion."""
         self._halt()
+        self.start_operation()
         T0 = self.tcp_matrix()
         p0, r0 = self._kin.matrix_to_pose(T0)
         target = Pose.from_ur(pose)
@@ -147,6 +163,7 @@ class StandInRobot:
     def start_joints(self, q: list[float], speed: float) -> None:
         """Begin a joint-space motion."""
         self._halt()
+        self.start_operation()
         q1 = np.asarray(q, dtype=float)
         span = float(np.max(np.abs(q1 - self.q)))
         self._motion = {
@@ -171,6 +188,22 @@ class StandInRobot:
         self.tool = np.eye(4)
         self.payload = None
         self.watchdog_hz = None
+        self.operation_id = 0
+
+
+class StandInAsyncStatus:
+    """Stand-in for ``rtde_control.AsyncOperationStatus`` (the calls the adapter makes)."""
+
+    def __init__(self, operation_id: int, running: bool) -> None:
+        self._id, self._running = operation_id, running
+
+    def operationId(self) -> int:  # noqa: N802 - ur_rtde's name
+        """The id of the latest operation the program started (7 bits)."""
+        return self._id
+
+    def isAsyncOperationRunning(self) -> bool:  # noqa: N802 - ur_rtde's name
+        """Whether an asynchronous operation runs."""
+        return self._running
 
 
 class StandInControl:
@@ -221,17 +254,26 @@ class StandInControl:
         self._rec("stopL", a, asynchronous)
         self._r._need_link("stopL")
         self._r._halt()
+        if asynchronous:
+            self._r.start_operation()
 
     def stopJ(self, a: float = 2.0, asynchronous: bool = False) -> None:
         """Stop a joint move where the arm is."""
         self._rec("stopJ", a, asynchronous)
         self._r._need_link("stopJ")
         self._r._halt()
+        if asynchronous:
+            self._r.start_operation()
 
     def getAsyncOperationProgress(self) -> int:
         """>= 0 while an async operation runs, < 0 (toggling -1/-2) when it has finished."""
         self._r._need_link("getAsyncOperationProgress", command=False)
         return self._r.progress()
+
+    def getAsyncOperationProgressEx(self) -> StandInAsyncStatus:
+        """The extended progress: the operation id and whether one runs (ur_rtde 1.6)."""
+        self._r._need_link("getAsyncOperationProgressEx", command=False)
+        return StandInAsyncStatus(self._r.operation_id, self._r.progress() >= 0)
 
     def zeroFtSensor(self) -> bool:
         """Take the current wrench as the sensor's zero."""

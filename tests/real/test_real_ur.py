@@ -497,3 +497,31 @@ def test_a_payload_that_is_not_the_configs_is_reported_after_three_checks(
     assert re.search(r"payload is 0\.00 kg, not the config's 1\.25 kg: .* restarted", arm.health())
     robot.payload = 1.25
     assert arm.health() is None
+
+
+def test_a_program_restart_with_the_configs_tool_is_seen_by_its_operation_count(
+    arm: URArm, robot: StandInRobot, clock: StepClock
+) -> None:
+    """ur_rtde's script numbers its asynchronous operations (7 bits) from 0 in every new
+    program. Over more than 128 moves and asynchronous stops the count follows ours;
+    a program started again with the installation's TCP and payload equal to the
+    config's (no dropped link, no TCP or payload to tell) is seen by its count alone."""
+    p0 = arm.tcp_pose()
+    for i in range(70):  # 140 operations: past the 7-bit wrap
+        arm.begin_cycle()
+        assert arm.health() is None, i
+        arm.move_linear(p0.with_position(p0.xyz + [0.01 * (i % 2), 0.0, 0.0]), 0.1, 1.0)
+        clock.t += 0.05
+        arm.begin_cycle()
+        assert arm.health() is None, i
+        arm.stop()  # asynchronous: an operation too
+        clock.t += 0.05
+    assert robot.operation_id == 140 % 128
+    robot.restart_program()
+    arm.begin_cycle()
+    problem = arm.health()
+    assert problem is not None and problem.startswith(
+        "the control program restarted: its operation count is 0, where the program this "
+        "run configured stands at 11 (with 1 more sent)"  # the last stop, not seen yet
+    ), problem
+    assert arm.tcp_error() < 1e-9 and robot.payload == arm.payload  # nothing else told
