@@ -12,14 +12,15 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from enum import Enum
 from typing import Any
 
 import numpy as np
 
 from behaviours.force_watch import RestForce
-from hardware.interfaces import Pose, quat_slerp
+from behaviours.leg_fit import fit_leg
+from hardware.interfaces import Pose
 
 __all__ = [
     "TRANSIT_SPEED",
@@ -30,12 +31,8 @@ __all__ = [
     "action_leg",
     "LegRunner",
     "gripper_idle",
-    "raised_clear",
     "zeroed_at_rest",
 ]
-
-#: How far above the envelope's slow zone a line that crosses it is split (m).
-_ZONE_MARGIN = 0.005
 
 #: UR10e-safe defaults (m/s, m/s^2): well inside the robot's 1 m/s TCP limit.
 TRANSIT_SPEED = 0.35
@@ -145,34 +142,6 @@ def zeroed_at_rest(
     return at_rest, legs
 
 
-def _along(a: Pose, b: Pose, s: float) -> Pose:
-    """The pose a fraction ``s`` of the way along the straight line from ``a`` to ``b``."""
-    return Pose(
-        tuple(float(v) for v in a.xyz + s * (b.xyz - a.xyz)),
-        tuple(float(v) for v in quat_slerp(a.q, b.q, s)),
-    )
-
-
-def raised_clear(envelope: Any, pose: Pose, q_near: np.ndarray | None = None) -> tuple[Pose, float]:
-    """``pose`` raised as far as ``envelope`` needs for the body to keep its clearances, and by how much.
-
-    ``q_near``: where the arm comes from in a straight line (None: a pose planned
-    ahead, in whichever configuration needs the least lift). Unchanged (lift 0)
-    when it is clear already, or when no raise of under 0.5 m helps.
-    """
-    lift = envelope.lift_to_clear(pose, q_near)
-    if not 0.0 < lift < 0.5:
-        return pose, 0.0
-    return pose.with_position(pose.xyz + [0.0, 0.0, lift]), lift
-
-
-def _raised_message(raised: Pose, lift: float) -> str:
-    return (
-        f"raised {1000 * lift:.0f} mm to z = {raised.xyz[2]:.3f} m: lower, the arm would break "
-        "its clearance above the table"
-    )
-
-
 class LegRunner:
     """Runs legs one after the other on an arm without blocking, planned inside its envelope.
 
@@ -234,77 +203,20 @@ class LegRunner:
             self._noted.add(message)
             self.note(message, **data)
 
-    def _lowered(self, leg: Leg, speed: float, accel: float, unit: str, kind: str) -> None:
-        parts = []
-        if speed < leg.speed - 1e-9:
-            parts.append(f"{kind}speed {leg.speed:.3g} -> {speed:.3g} {unit}")
-        if accel < leg.accel - 1e-9:
-            parts.append(f"{kind}acceleration {leg.accel:.3g} -> {accel:.3g} {unit}^2")
-        if parts:
-            self._say(f"{leg.label}: {', '.join(parts)} (the envelope's caps)", label=leg.label)
-
     def within(self, leg: Leg) -> Leg:
-        """The leg planned inside the envelope (the legs after it may gain a split-off part)."""
+        """The leg planned inside the envelope (:func:`~behaviours.leg_fit.fit_leg`); a part
+        the slow zone splits off runs next, and each change is said through ``note``."""
         env = self.envelope
         if env is None or (leg.pose is None and leg.joints is None):
             return leg
-        lim = env.limits
         q_now = np.asarray(self.arm.joint_positions(), dtype=float)
-        if leg.joints is not None:
-            speed = min(leg.speed, lim.max_joint_speed)
-            accel = min(leg.accel, lim.max_joint_accel)
-            speed = min(speed, env.tcp_speed_cap(q_now, np.asarray(leg.joints, float), speed))
-            self._lowered(leg, speed, accel, "rad/s", "joint ")
-            return replace(leg, speed=speed, accel=accel)
-        speed = min(leg.speed, lim.max_linear_speed)
-        accel = min(leg.accel, lim.max_linear_accel)
-        self._lowered(leg, speed, accel, "m/s", "")
-        assert leg.pose is not None
-        pose, lift = raised_clear(env, leg.pose, q_now)
-        if lift > 0.001:
-            self._say(f"{leg.label}: {_raised_message(pose, lift)}", label=leg.label, lift=lift)
-        here = self.arm.tcp_pose()
-        if leg.guard is not None:
-            # A guarded leg searches up to its target: where the envelope ends the
-            # line first (the tool nearing the base, say), the search ends there.
-            reach = env.line_reach(q_now, pose)
-            if reach < 1.0:
-                pose = _along(here, pose, reach)
-                self._say(
-                    f"{leg.label}: ends after {100 * reach:.0f} % of the line, at "
-                    f"{np.round(pose.xyz, 3).tolist()}: further, the arm would leave the envelope",
-                    label=leg.label,
-                    reach=reach,
-                )
-        return self._slow_zone(replace(leg, pose=pose, speed=speed, accel=accel), here)
-
-    def _slow_zone(self, leg: Leg, here: Pose) -> Leg:
-        """A line into the slow zone at its speed cap there: split at its edge, or slowed whole."""
-        lim = self.envelope.limits
-        assert leg.pose is not None
-        z0, z1, zs = float(here.xyz[2]), float(leg.pose.xyz[2]), lim.slow_zone_z
-        if min(z0, z1) >= zs - 1e-9 or leg.speed <= lim.slow_speed + 1e-12:
-            return leg
-        slow = replace(leg, speed=lim.slow_speed)
-        edge = zs + _ZONE_MARGIN  # a little above the zone: the arm stops within mm of a target
-        if max(z0, z1) <= edge:
-            self._say(
-                f"{leg.label}: {leg.speed:.3g} -> {lim.slow_speed:.3g} m/s in the slow zone "
-                f"(below z = {zs:.3f} m)",
-                label=leg.label,
-            )
-            return slow
-        cross = _along(here, leg.pose, (edge - z0) / (z1 - z0))
-        self._say(
-            f"{leg.label}: {lim.slow_speed:.3g} m/s below z = {zs:.3f} m (the slow zone)",
-            label=leg.label,
-        )
-        if z1 < z0:  # down: fast to the zone, slow inside it
-            first, second = replace(leg, pose=cross), slow
-        else:  # up: slow out of the zone, then fast
-            first, second = replace(slow, pose=cross), leg
-        self.legs.insert(self.index + 1, second)
-        return first
+        here = self.arm.tcp_pose() if leg.joints is None else None
+        fit = fit_leg(env, leg, q_now, here)
+        for n in fit.notes:
+            self._say(n.message, **n.data)
+        if fit.then is not None:
+            self.legs.insert(self.index + 1, fit.then)
+        return fit.leg
 
     def _start(self, leg: Leg) -> bool:
         now = self.clock.now()

@@ -14,6 +14,7 @@ from typing import Any, Literal
 import numpy as np
 
 from behaviours import geometry as geo
+from behaviours.leg_fit import raised_clear, raised_message
 from behaviours.legs import (
     TRANSIT_ACCEL,
     TRANSIT_SPEED,
@@ -21,10 +22,8 @@ from behaviours.legs import (
     LegOutcome,
     LegRole,
     LegRunner,
-    _raised_message,
     action_leg,
     gripper_idle,
-    raised_clear,
 )
 from bt_blind.behaviour import BlindBehaviour, Port, Status
 from hardware.interfaces import Pose
@@ -40,7 +39,6 @@ __all__ = [
     "action_leg",
     "LegRunner",
     "gripper_idle",
-    "raised_clear",
     "MoveHome",
     "MoveTo",
     "MoveRelative",
@@ -128,7 +126,7 @@ class DrivesArm(BlindBehaviour):
         key = (what, round(lift, 2))
         if lift > 0.0 and key not in self._envelope_said:
             self._envelope_said.add(key)
-            self.emit("envelope", f"{what} {_raised_message(raised, lift)}", lift=lift)
+            self.emit("envelope", f"{what} {raised_message(raised, lift)}", lift=lift)
         return raised
 
     def terminate(self, new_status: Status) -> None:

@@ -62,6 +62,18 @@ LONG_MODULES = (
 )
 
 
+#: The longest tests (whole runs through the emulated drivers, in real time) and about how
+#: long each takes here (s). The xdist scheduler (``--dist worksteal``) hands each worker a
+#: contiguous share of the collection; these are dealt to the shares, each to the one with
+#: the least so far, at their heads, so the emulated rigs run side by side from the start
+#: (two at most: ``tests/real/emulators.py``'s rig slots) instead of one after another.
+LONGEST_TESTS = {
+    "test_the_paper_tree_clears_the_default_can_through_the_drivers": 130.0,
+    "test_calibration_measures_the_emulated_sensors_and_finds_the_table": 70.0,
+    "test_a_tree_runs_end_to_end_through_the_drivers": 50.0,
+}
+
+
 def pytest_configure(config: pytest.Config) -> None:
     """Compile the project's modules once, before any test (the controller process only).
 
@@ -80,8 +92,10 @@ def pytest_configure(config: pytest.Config) -> None:
         compileall.compile_dir(root / package, quiet=1, workers=1)
 
 
+@pytest.hookimpl(trylast=True)  # after ``-m``'s deselection: the shares count what runs
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    """Long tests first (a stable sort: the same order on every xdist worker)."""
+    """Long tests first, the longest dealt to the workers' shares (a stable sort: the same
+    order on every xdist worker, which the scheduler checks)."""
     root = Path(str(config.rootpath))
 
     def long(item: pytest.Item) -> bool:
@@ -92,3 +106,25 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
         return rel in LONG_MODULES
 
     items.sort(key=lambda item: not long(item))
+    workers = int(getattr(config, "workerinput", {}).get("workercount", 1))
+    longest = sorted(
+        (i for i in items if i.name in LONGEST_TESTS), key=lambda i: -LONGEST_TESTS[i.name]
+    )
+    if workers < 2 or not longest:
+        return
+    heads: list[list[pytest.Item]] = [[] for _ in range(workers)]
+    load = [0.0] * workers
+    for item in longest:
+        k = load.index(min(load))
+        heads[k].append(item)
+        load[k] += LONGEST_TESTS[item.name]
+    rest = [i for i in items if i.name not in LONGEST_TESTS]
+    order: list[pytest.Item] = []
+    left = len(items)
+    for k in range(workers):  # worksteal's first shares: len // nodes_left items each
+        size = left // (workers - k)
+        left -= size
+        take = max(size - len(heads[k]), 0) if k < workers - 1 else len(rest)
+        order += heads[k] + rest[:take]
+        del rest[:take]
+    items[:] = order

@@ -91,18 +91,23 @@ def emulated_config(tmp_path: Path) -> tuple[Path, str]:
     return loopback_config(ROOT / "configs" / "emulated.yaml", tmp_path)
 
 
-#: Held while a whole emulated rig runs: one at a time on this machine. Two real-time
-#: rigs (each a PyBullet world at 150 Hz and a 500 Hz RTDE server, each with a client
-#: beside it) starve a 2-core machine, and a control cycle stalled past the controller's
-#: 250 ms watchdog ends a run that no test meant to end.
+#: Held while a whole emulated rig runs: at most :data:`RIG_SLOTS` at a time on this
+#: machine. One rig (a PyBullet world at 150 Hz and a 500 Hz RTDE server, with a client
+#: beside it) takes about a third of one core here (measured: 5.4 s of CPU for the
+#: emulator and 11.1 s for the run over a 50 s run), so two fit beside each other; more
+#: would starve a 2-core machine running other tests beside them, and a control cycle
+#: stalled past the controller's 250 ms watchdog ends a run that no test meant to end.
 RIG_LOCK = Path(tempfile.gettempdir()) / "bt-blind-rig-emulator.lock"
+
+#: How many emulated rigs may run at once (``BT_BLIND_TEST_RIGS`` overrides).
+RIG_SLOTS = int(os.environ.get("BT_BLIND_TEST_RIGS", "2"))
 
 _slot_depth = 0  # how deep this process holds RIG_LOCK
 
 
 @contextlib.contextmanager
 def rig_slot() -> Iterator[None]:
-    """Hold :data:`RIG_LOCK` (once per process: a holder may enter it again)."""
+    """Hold one of :data:`RIG_SLOTS` rig slots (once per process: a holder may enter it again)."""
     global _slot_depth
     if _slot_depth:
         _slot_depth += 1
@@ -113,13 +118,23 @@ def rig_slot() -> Iterator[None]:
         return
     import fcntl
 
-    with RIG_LOCK.open("w") as lock:  # closing the file releases the lock
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        _slot_depth = 1
-        try:
-            yield
-        finally:
-            _slot_depth = 0
+    files = [RIG_LOCK.with_suffix(f".{i}.lock") for i in range(max(RIG_SLOTS, 1))]
+    while True:
+        for path in files:
+            lock = path.open("w")
+            try:
+                fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                lock.close()
+                continue
+            _slot_depth = 1
+            try:
+                yield
+            finally:
+                _slot_depth = 0
+                lock.close()  # closing the file releases the lock
+            return
+        time.sleep(0.1)
 
 
 @pytest.fixture

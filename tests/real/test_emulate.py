@@ -383,7 +383,7 @@ def test_a_frozen_or_killed_controller_ends_the_run_with_exit_3(tmp_path: Path, 
     [
         ("protective", "arm", "protective stop"),
         ("silent 5", "arm", "state is stale"),
-        ("reset", "arm", "interface): the link was reset (the controller restarted"),
+        ("reset", "arm", "the link was reset (the controller restarted"),
         ("script stop", "arm", "control script"),
         ("script restart", "arm", "the control program restarted: its operation count is"),
         ("skin stop", "skin", "skin stream stopped"),
