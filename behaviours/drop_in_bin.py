@@ -28,6 +28,7 @@ from behaviours.motion import (
     gripper_idle,
 )
 from bt_blind.behaviour import Port, Status
+from bt_blind.events import EventKind
 from hardware.interfaces import Pose, rotation_matrix
 
 __all__ = ["DropInBin", "DropInBinParams", "DropStage", "LostGrip"]
@@ -477,7 +478,9 @@ class DropInBin(DrivesArm):
         self.quat = quat_for(choice.turn)
         self.turned = float(self.approach_xy @ self.approach0) < 1.0 - 1e-6
         if gap < 0.0:
-            self.emit("info", f"basket crowded: the drop spot overlaps by {-gap * 100:.1f} cm")
+            self.emit(
+                EventKind.INFO, f"basket crowded: the drop spot overlaps by {-gap * 100:.1f} cm"
+            )
         drop = self.spot + self.approach_xy * p.hold_depth
         self.place = place
         speed = min(p.speed, p.turn_speed) if self.turned else p.speed
@@ -571,13 +574,15 @@ class DropInBin(DrivesArm):
         ):
             # The line that turns the tool was refused (a singularity on the way): the
             # drop spot for the grasp's own approach instead.
-            self.emit("info", f"turn over the basket refused ({self.runner.error})")
+            self.emit(EventKind.INFO, f"turn over the basket refused ({self.runner.error})")
             self.no_turn = True
             self.runner = self.run_legs(self._spot_legs())
             return Status.RUNNING
         if r is LegOutcome.ERROR and self.stage is DropStage.UPRIGHT:
             # The swing or the line over the basket was refused: carry tool-down instead.
-            self.emit("info", f"upright carry refused ({self.runner.error}); carrying tool-down")
+            self.emit(
+                EventKind.INFO, f"upright carry refused ({self.runner.error}); carrying tool-down"
+            )
             self.stage = DropStage.TOOL_DOWN
             self.runner = self.run_legs(self._tool_down_legs())
             return Status.RUNNING
@@ -588,10 +593,10 @@ class DropInBin(DrivesArm):
             return self.fail("the object did not leave the gripper")
         if self.stage is DropStage.RELEASE and hasattr(self, "spot"):
             self._placed.append(self._here_placed())
-        self.emit("object_binned", "object released over the basket")
+        self.emit(EventKind.OBJECT_BINNED, "object released over the basket")
         if r is LegOutcome.ERROR:
             # The jaws opened over the basket and hold nothing: the object was let go
             # there; what failed is the way out (a finger caught on a wall, say).
-            self.emit("info", f"after the release: {self.runner.error}")
+            self.emit(EventKind.INFO, f"after the release: {self.runner.error}")
         self.feedback_message = "object in the basket"
         return Status.SUCCESS

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 from typing import Any, Literal
 
 from bt_blind.behaviour import BlindBehaviour, Port, Status
-from bt_blind.events import Event
+from bt_blind.events import Event, EventKind, checked_kind
 
 __all__ = [
     "Wait",
@@ -154,7 +154,7 @@ class Log(BlindBehaviour):
 
     def update(self) -> Status:
         """Emit and succeed."""
-        self.emit("info", self.params.message)
+        self.emit(EventKind.INFO, self.params.message)
         self.feedback_message = self.params.message
         return Status.SUCCESS
 
@@ -163,9 +163,15 @@ class Log(BlindBehaviour):
 class EventParams:
     """Parameters of :class:`EmitEvent`."""
 
-    kind: str = field(default="info", metadata={"doc": "event kind (info, object_binned, ...)"})
+    kind: str = field(
+        default="info",
+        metadata={"doc": "event kind (info, object_binned, ...; see docs/tick-log.md)"},
+    )
     message: str = field(default="", metadata={"doc": "event message"})
     data: Any = field(default=None, metadata={"doc": "optional mapping of extra data"})
+
+    def __post_init__(self) -> None:
+        checked_kind(self.kind)  # a misspelt kind is a load error, not an uncounted event
 
 
 class EmitEvent(BlindBehaviour):

@@ -27,6 +27,7 @@ from behaviours.motion import (
     gripper_idle,
 )
 from bt_blind.behaviour import Port, Status
+from bt_blind.events import EventKind
 from hardware.interfaces import Pose
 
 __all__ = [
@@ -218,7 +219,7 @@ class TryGraspLattice(DrivesArm):
         self.pre_pose = pre_low
         self.phase = GraspPhase.APPROACH
         self.emit(
-            "grasp_attempt",
+            EventKind.GRASP_ATTEMPT,
             f"grasp attempt {self.attempt + 1 - self.skipped} (lattice pose {self.attempt + 1})",
             index=self.attempt,
             pose=[*grasp.position],
@@ -247,7 +248,7 @@ class TryGraspLattice(DrivesArm):
             if r is LegOutcome.RUNNING:
                 return Status.RUNNING
             if r is LegOutcome.ERROR:
-                self.emit("info", f"grasp attempt {self.attempt + 1}: {self.runner.error}")
+                self.emit(EventKind.INFO, f"grasp attempt {self.attempt + 1}: {self.runner.error}")
                 leg = self.runner.current
                 backing_out = self.phase is GraspPhase.BACKOUT
                 if backing_out or (leg is not None and leg.role in _TRANSIT_LEGS):
@@ -270,18 +271,23 @@ class TryGraspLattice(DrivesArm):
                         [Leg(up, p.transit_speed, p.accel, label="lift")],
                     )
                     return Status.RUNNING
-                self.emit("grasp_result", "empty grasp", success=False, width=width)
+                self.emit(EventKind.GRASP_RESULT, "empty grasp", success=False, width=width)
                 self.phase = GraspPhase.FAILED
             if self.phase is GraspPhase.LIFT:
                 st = g.state()
                 if holds_object(g, p.min_width):
                     self.write("grasp_pose", self.target_pose)
                     self.write("grasp_attempts", self.attempt + 1 - self.skipped)
-                    self.emit("grasp_result", "object grasped", success=True, width=st.width)
+                    self.emit(
+                        EventKind.GRASP_RESULT, "object grasped", success=True, width=st.width
+                    )
                     self.feedback_message = f"grasped on attempt {self.attempt + 1}"
                     return Status.SUCCESS
                 self.emit(
-                    "grasp_result", "object slipped while lifting", success=False, width=st.width
+                    EventKind.GRASP_RESULT,
+                    "object slipped while lifting",
+                    success=False,
+                    width=st.width,
                 )
                 self.phase = GraspPhase.FAILED
             if self.phase is GraspPhase.FAILED:

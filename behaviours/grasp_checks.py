@@ -14,6 +14,7 @@ from behaviours.motion import _doc
 from behaviours.ranked_grasp import SESSION_PORT, no_session, session_of
 from behaviours.run_memory import MEMORY_PORT, memory_of
 from bt_blind.behaviour import BlindBehaviour, Port, Status
+from bt_blind.events import EventKind
 
 __all__ = [
     "RankGraspsParams",
@@ -157,7 +158,7 @@ class CheckJawWidth(BlindBehaviour):
             s.closed_width = width
             return Status.SUCCESS
         self.emit(
-            "grasp_result",
+            EventKind.GRASP_RESULT,
             f"{v.why}: closed at {width * 100:.1f} cm, fitted {c.across * 100:.1f} cm",
             success=False,
             width=width,
@@ -175,7 +176,9 @@ class CheckJawWidth(BlindBehaviour):
                 if tops:
                     s.top_added = True
                     s.cands[s.index + 1 : s.index + 1] = tops
-                    self.emit("info", "closed on nothing at grasp height: grasps from above next")
+                    self.emit(
+                        EventKind.INFO, "closed on nothing at grasp height: grasps from above next"
+                    )
             return Status.FAILURE
         if v.diagonal:
             turned = gp.turned_square(s.shape)
@@ -183,7 +186,7 @@ class CheckJawWidth(BlindBehaviour):
                 s.cands = gp.replanned(s, turned, memory_of(self).free, self.rig.workspace)
                 s.shape = turned
                 self.emit(
-                    "info",
+                    EventKind.INFO,
                     f"jaws across a diagonal: outline turned to yaw "
                     f"{math.degrees(turned.yaw):.0f} deg",
                     shape=turned.to_json(),
@@ -194,7 +197,7 @@ class CheckJawWidth(BlindBehaviour):
             s.cands = gp.replanned(s, fixed, None, None)
             s.shape = fixed
             self.emit(
-                "info",
+                EventKind.INFO,
                 f"jaw width {width * 100:.1f} cm measured: outline now "
                 f"{fixed.length * 100:.1f} x {fixed.width * 100:.1f} cm",
                 shape=fixed.to_json(),
@@ -227,13 +230,15 @@ class CheckHeld(BlindBehaviour):
         width = float(g.state().width)
         c = s.poses.candidate
         if not holds_object(g, self.params.min_width):
-            self.emit("grasp_result", "object slipped while lifting", success=False, width=width)
+            self.emit(
+                EventKind.GRASP_RESULT, "object slipped while lifting", success=False, width=width
+            )
             self.feedback_message = "slipped"
             return Status.FAILURE
         s.held = True
         s.closed_width = width
         self.emit(
-            "grasp_result",
+            EventKind.GRASP_RESULT,
             f"object grasped ({c.label}): jaws at {width * 100:.1f} cm, "
             f"fitted {c.across * 100:.1f} cm",
             success=True,

@@ -26,6 +26,7 @@ from behaviours.motion import (
     action_leg,
 )
 from bt_blind.behaviour import BlindBehaviour, Port, Status
+from bt_blind.events import EventKind
 from hardware.interfaces import Footprint, Pose
 
 __all__ = [
@@ -307,7 +308,7 @@ class LinearScanFT(_ScanBehaviour):
         self.write("scan_line", self.line)
         force = self.rig.ft.wrench().lateral_force
         self.emit(
-            "ft_contact",
+            EventKind.FT_CONTACT,
             f"scan line {self.line.index + 1}: contact at ({p1[0]:.3f}, {p1[1]:.3f})",
             p=p1,
             v=v1,
@@ -416,7 +417,7 @@ class OrthogonalProbe(_ScanBehaviour):
             self.write("p2", p2)
             self.write("v2", v2)
             self.emit(
-                "ft_contact",
+                EventKind.FT_CONTACT,
                 f"orthogonal contact at ({p2[0]:.3f}, {p2[1]:.3f})",
                 p=p2,
                 v=v2,
@@ -510,7 +511,7 @@ class EstimateCenter(BlindBehaviour):
         self.write("grasp_z", float(z))
         self.write("approach", geo.unit(v2))
         self.emit(
-            "object_localized",
+            EventKind.OBJECT_LOCALIZED,
             f"centre estimate ({c[0]:.3f}, {c[1]:.3f}), grasp z {z:.3f}",
             center=c,
             z=z,

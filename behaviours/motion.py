@@ -26,6 +26,7 @@ from behaviours.legs import (
     gripper_idle,
 )
 from bt_blind.behaviour import BlindBehaviour, Port, Status
+from bt_blind.events import EventKind
 from hardware.interfaces import Pose
 
 __all__ = [
@@ -90,7 +91,7 @@ class DrivesArm(BlindBehaviour):
             self.rig.arm,
             self.rig.clock,
             legs,
-            note=lambda message, **data: self.emit("envelope", message, **data),
+            note=lambda message, **data: self.emit(EventKind.ENVELOPE, message, **data),
             on_guarded=self._scanned,
         )
 
@@ -99,7 +100,7 @@ class DrivesArm(BlindBehaviour):
             return
         a, b = start.xyz, end.xyz
         self.emit(
-            "scan",
+            EventKind.SCAN,
             f"scanned ({a[0]:.3f}, {a[1]:.3f}) -> ({b[0]:.3f}, {b[1]:.3f}) at z {b[2]:.3f}: "
             + ("contact" if touched else "no contact"),
             start=[float(v) for v in a],
@@ -126,7 +127,7 @@ class DrivesArm(BlindBehaviour):
         key = (what, round(lift, 2))
         if lift > 0.0 and key not in self._envelope_said:
             self._envelope_said.add(key)
-            self.emit("envelope", f"{what} {raised_message(raised, lift)}", lift=lift)
+            self.emit(EventKind.ENVELOPE, f"{what} {raised_message(raised, lift)}", lift=lift)
         return raised
 
     def terminate(self, new_status: Status) -> None:

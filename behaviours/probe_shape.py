@@ -43,6 +43,7 @@ from behaviours.motion import (
 from behaviours.probe_plan import ProbeKind
 from behaviours.run_memory import MEMORY_PORT, memory_of
 from bt_blind.behaviour import BlindBehaviour, Pending, Port, Status
+from bt_blind.events import EventKind
 from hardware.interfaces import Footprint, Pose
 
 __all__ = [
@@ -512,7 +513,7 @@ class ProbeLine(DrivesArm):
                 return Status.RUNNING
             s.last = None
             s.notes.append(f"{line.kind.value} probe not scanned: {why}")
-            self.emit("info", f"{line.kind.value} probe not scanned: {why} (the envelope)")
+            self.emit(EventKind.INFO, f"{line.kind.value} probe not scanned: {why} (the envelope)")
             self.feedback_message = f"{line.kind.value} line skipped"
             return Status.SUCCESS
         mem = memory_of(self)
@@ -534,7 +535,7 @@ class ProbeLine(DrivesArm):
                 s.first = (rec, side)
             mem.free.carve_band(line.start, stop, half)
             self.emit(
-                "ft_contact",
+                EventKind.FT_CONTACT,
                 f"{line.kind.value} probe: contact at ({stop[0]:.3f}, {stop[1]:.3f})",
                 p=stop,
                 v=rec.d,
@@ -797,7 +798,7 @@ class FitOutline(BlindBehaviour):
         self.write("grasp_z", float(self.rig.workspace.table_z + p.grasp_height))
         self.write("approach", radial)
         self.emit(
-            "object_localized",
+            EventKind.OBJECT_LOCALIZED,
             f"fitted {shape.kind} at ({shape.center[0]:.3f}, {shape.center[1]:.3f}), "
             f"yaw {math.degrees(shape.yaw):.0f} deg, {shape.length * 100:.1f} x "
             f"{shape.width * 100:.1f} cm, rms {fit.rms * 1000:.1f} mm"

@@ -34,6 +34,7 @@ from behaviours.motion import (
 )
 from behaviours.run_memory import MEMORY_PORT, memory_of, wrist_up
 from bt_blind.behaviour import BlindBehaviour, Port, Status
+from bt_blind.events import EventKind
 from hardware.interfaces import Pose, rotation_matrix
 
 __all__ = [
@@ -70,7 +71,7 @@ def session_of(b: BlindBehaviour) -> gp.GraspSession | None:
 def declined(b: BlindBehaviour, reason: str) -> Status:
     """A FAILURE the tree recovers from (the next candidate): said in an ``info`` event."""
     b.feedback_message = reason
-    b.emit("info", reason)
+    b.emit(EventKind.INFO, reason)
     return Status.FAILURE
 
 
@@ -136,7 +137,7 @@ class NextGrasp(DrivesArm):
         s.poses = poses
         c = poses.candidate
         self.emit(
-            "grasp_attempt",
+            EventKind.GRASP_ATTEMPT,
             f"grasp attempt {s.attempts + 1}: {c.label}, {c.across * 100:.1f} cm across",
             index=s.attempts,
             pose=[*poses.grasp.position],
@@ -364,7 +365,8 @@ class MoveOverGrasp(_AttemptStep):
                 # instead, high above the objects, then the rest of the way over.
                 self.home_joints_tried = True
                 self.emit(
-                    "info", f"grasp candidate {self.session.candidate.label}: {self.runner.error}"
+                    EventKind.INFO,
+                    f"grasp candidate {self.session.candidate.label}: {self.runner.error}",
                 )
                 rest = self.runner.legs[self.runner.index + 1 :]
                 self.runner = self.run_legs([self._home_joints(self.rig.arm.tcp_pose()), *rest])

@@ -24,6 +24,7 @@ from behaviours.drop_in_bin import release_leg
 from behaviours.legs import zeroed_at_rest
 from behaviours.motion import Leg, MovingBehaviour, _doc
 from bt_blind.behaviour import Port, Status
+from bt_blind.events import EventKind
 from hardware.interfaces import rotation_matrix
 
 __all__ = ["SetDownHeldParams", "SetDownHeld", "BEHAVIOURS"]
@@ -195,10 +196,10 @@ class SetDownHeld(MovingBehaviour):
         if self.stage is _Stage.LOWER:
             return self._let_go()
         if self.note is None and self.released_dz <= self.params.contact_band:
-            self.emit("info", "held object set down on the table and released")
+            self.emit(EventKind.INFO, "held object set down on the table and released")
         else:
             self.emit(
-                "info",
+                EventKind.INFO,
                 f"held object released {self.released_dz * 100:.0f} cm above its grasp height"
                 + (f": {self.note}" if self.note else ""),
             )

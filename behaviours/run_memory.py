@@ -29,6 +29,7 @@ from behaviours.motion import (
 )
 from behaviours.sweep import DescendParams, DescendUntilSkinContact
 from bt_blind.behaviour import BlindBehaviour, Port, Status
+from bt_blind.events import EventKind
 from hardware.interfaces import Footprint
 
 __all__ = [
@@ -228,7 +229,7 @@ class RecordOutcome(BlindBehaviour):
             mem.failed.append(rec)
         rec["count"] += 1
         self.emit(
-            "info",
+            EventKind.INFO,
             f"attempt failed at ({xy[0]:.3f}, {xy[1]:.3f}), {rec['count']} time(s)",
             xy=list(xy),
             count=rec["count"],

@@ -21,6 +21,7 @@ from behaviours.motion import (
     _doc,
 )
 from bt_blind.behaviour import BlindBehaviour, Port, Status
+from bt_blind.events import EventKind
 from hardware.interfaces import Footprint
 
 __all__ = [
@@ -236,7 +237,7 @@ class SweepStep(MovingBehaviour):
             st["step"] = step
             st["pans"] = self._pans(step)
             self.emit(
-                "info",
+                EventKind.INFO,
                 f"sweep step {math.degrees(step):.1f} deg ({len(st['pans'])} positions) "
                 "derived from the pad footprints",
                 step_deg=math.degrees(step),
@@ -368,7 +369,7 @@ class DescendUntilSkinContact(MovingBehaviour):
             if reach < 1.0:
                 q1 = q0 + reach * (q1 - q0)
                 self.emit(
-                    "envelope",
+                    EventKind.ENVELOPE,
                     f"descent ends at tilt {math.degrees(-q1[1]):.1f} deg, not "
                     f"{p.min_tilt_deg:.1f}: lower, the arm would break its clearance above the table",
                     tilt_deg=math.degrees(-q1[1]),
@@ -445,7 +446,7 @@ class DescendUntilSkinContact(MovingBehaviour):
         self.write("footprint", inflated)
         self.write("min_z", float(fp.min_z))
         self.emit(
-            "skin_contact",
+            EventKind.SKIN_CONTACT,
             f"pad {self.contact} touched at min_z {fp.min_z:.3f} m",
             pad=self.contact,
             footprint=[list(c) for c in inflated.corners],

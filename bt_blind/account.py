@@ -25,6 +25,8 @@ from dataclasses import asdict, dataclass, field
 from enum import Enum
 from typing import Any
 
+from bt_blind.events import EventKind
+
 __all__ = ["Goal", "Account", "account_of", "goal_problem", "GOAL_DOCS"]
 
 
@@ -75,9 +77,9 @@ def account_of(events: Iterable[Any], same_object: float = 0.10) -> Account:
     """The account of a run's events (objects with ``kind`` and ``data``, in order)."""
     a = Account()
     for e in events:
-        if e.kind == "skin_contact":
+        if e.kind == EventKind.SKIN_CONTACT:
             a.touched += 1
-        elif e.kind == "object_localized":
+        elif e.kind == EventKind.OBJECT_LOCALIZED:
             xy = _where(e.data) or (math.nan, math.nan)
             near = [i for i, o in enumerate(a.open) if math.dist(o, xy) <= same_object]
             if near:
@@ -85,9 +87,9 @@ def account_of(events: Iterable[Any], same_object: float = 0.10) -> Account:
             else:
                 a.localized += 1
                 a.open.append(xy)
-        elif e.kind == "grasp_result" and e.data.get("success"):
+        elif e.kind == EventKind.GRASP_RESULT and e.data.get("success"):
             a.grasped += 1
-        elif e.kind == "object_binned":
+        elif e.kind == EventKind.OBJECT_BINNED:
             a.binned += 1
             if a.open:
                 a.open.pop()

@@ -42,7 +42,7 @@ import py_trees
 from py_trees.common import Access, Status
 
 from bt_blind.errors import SetupError
-from bt_blind.events import Event, EventLog
+from bt_blind.events import Event, EventKind, EventLog
 from bt_blind.rigview import RigView
 
 __all__ = ["Port", "NoParams", "BlindBehaviour", "Status", "Pending"]
@@ -176,8 +176,9 @@ class BlindBehaviour(py_trees.behaviour.Behaviour):
         """Set an output port's key."""
         self.bb.set(self.keys[port], value, overwrite=True)
 
-    def emit(self, kind: str, message: str, **data: Any) -> None:
-        """Record an event (``skin_contact``, ``failure``, ...) at the current rig time."""
+    def emit(self, kind: EventKind | str, message: str, **data: Any) -> None:
+        """Record an event (:class:`~bt_blind.events.EventKind`, or a kind registered with
+        :func:`~bt_blind.events.register_event_kind`) at the current rig time."""
         if self.events is not None:
             self.events.emit(Event(self.now(), kind, self.name, message, data))
 
@@ -206,5 +207,5 @@ class BlindBehaviour(py_trees.behaviour.Behaviour):
     def fail(self, reason: str, **data: Any) -> Status:
         """Emit a ``failure`` event with ``reason`` and return FAILURE: every failure path's exit."""
         self.feedback_message = reason
-        self.emit("failure", reason, **data)
+        self.emit(EventKind.FAILURE, reason, **data)
         return Status.FAILURE

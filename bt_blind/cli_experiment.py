@@ -14,10 +14,9 @@ import sys
 from typing import Any
 
 from bt_blind.errors import EXIT_FAILURE, EXIT_OK, BtBlindError, UsageError
+from bt_blind.status import EXIT_INTERRUPTED
 
 __all__ = ["register", "cmd_experiment", "cmd_report", "main"]
-
-EXIT_INTERRUPTED = 130
 
 
 def _default_workers() -> int:

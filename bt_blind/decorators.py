@@ -17,7 +17,7 @@ import py_trees
 from py_trees.common import Status
 
 from bt_blind.errors import SetupError
-from bt_blind.events import Event
+from bt_blind.events import Event, EventKind
 
 __all__ = ["Timeout", "CONDITION_OPS", "compare", "blackboard_condition"]
 
@@ -80,7 +80,7 @@ class Timeout(py_trees.decorators.Decorator):
                 self.events.emit(
                     Event(
                         now,
-                        "failure",
+                        EventKind.FAILURE,
                         self.name,
                         self.feedback_message,
                         {"duration": self.duration},

@@ -6,25 +6,77 @@ at setup; viewers and loggers subscribe to it. Behaviours never print.
 
 from __future__ import annotations
 
+import difflib
+import re
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
+from enum import Enum
 from typing import Any
 
-__all__ = ["Event", "EventLog", "KINDS"]
+__all__ = ["Event", "EventKind", "EventLog", "checked_kind", "register_event_kind"]
 
-#: Event kinds the shipped behaviours use; others are allowed (a user's behaviours may add).
-KINDS = (
-    "info",
-    "skin_contact",
-    "ft_contact",
-    "object_localized",
-    "grasp_attempt",
-    "grasp_result",
-    "object_binned",
-    "failure",
-    "fault",
-    "envelope",
-)
+
+class EventKind(str, Enum):
+    """What an event says happened: the kinds the shipped behaviours and the runner emit.
+
+    A ``str`` whose value is what the tick log writes, so a kind read back from a log
+    compares equal to its member. A user's behaviours may add kinds of their own
+    (:func:`register_event_kind`); any other kind is refused where it is emitted.
+    """
+
+    INFO = "info"
+    SKIN_CONTACT = "skin_contact"
+    #: A guarded scan line that ended (its start, its end, whether the F/T stopped it).
+    SCAN = "scan"
+    FT_CONTACT = "ft_contact"
+    OBJECT_LOCALIZED = "object_localized"
+    GRASP_ATTEMPT = "grasp_attempt"
+    GRASP_RESULT = "grasp_result"
+    OBJECT_BINNED = "object_binned"
+    #: How a motion was planned inside the safety envelope.
+    ENVELOPE = "envelope"
+    #: A behaviour's (or the goal's) reason for failing.
+    FAILURE = "failure"
+    #: A rig fault that ended the run.
+    FAULT = "fault"
+
+    def __str__(self) -> str:
+        return self.value
+
+    def __format__(self, spec: str) -> str:
+        return format(self.value, spec)
+
+
+_SHIPPED = frozenset(k.value for k in EventKind)
+_REGISTERED: set[str] = set()
+
+
+def register_event_kind(name: str) -> str:
+    """Allow ``name`` (a lowercase identifier) as the kind of a user's own events; returns it.
+
+    Call it where the behaviour that emits the kind is defined, so the kind is known
+    wherever the behaviour is.
+    """
+    if not re.fullmatch(r"[a-z][a-z0-9_]*", name):
+        raise ValueError(f"an event kind is a lowercase identifier (got {name!r})")
+    _REGISTERED.add(name)
+    return name
+
+
+def checked_kind(kind: EventKind | str) -> str:
+    """``kind`` as the tick log writes it; ValueError, with a did-you-mean, for a kind that
+    is neither a shipped one (:class:`EventKind`) nor registered."""
+    if isinstance(kind, EventKind):
+        return kind.value
+    if kind in _SHIPPED or kind in _REGISTERED:
+        return str(kind)
+    known = sorted(_SHIPPED | _REGISTERED)
+    close = difflib.get_close_matches(str(kind), known, n=1)
+    hint = f"; did you mean '{close[0]}'?" if close else ""
+    raise ValueError(
+        f"unknown event kind {kind!r}{hint} (kinds: {', '.join(known)}; a behaviour's own "
+        "kind is registered with bt_blind.events.register_event_kind)"
+    )
 
 
 @dataclass(frozen=True)
@@ -64,7 +116,11 @@ class EventLog:
         self._subscribers: list[Callable[[Event], None]] = []
 
     def emit(self, event: Event) -> None:
-        """Record an event and tell every subscriber."""
+        """Record an event and tell every subscriber; ValueError for an unknown kind
+        (:func:`checked_kind`), which is a programming error in the behaviour."""
+        kind = checked_kind(event.kind)
+        if kind is not event.kind:
+            event = replace(event, kind=kind)
         self.events.append(event)
         for fn in self._subscribers:
             fn(event)
@@ -73,6 +129,6 @@ class EventLog:
         """Call ``fn(event)`` for every event emitted from now on."""
         self._subscribers.append(fn)
 
-    def of_kind(self, kind: str) -> list[Event]:
+    def of_kind(self, kind: EventKind | str) -> list[Event]:
         """The events of one kind, in order."""
         return [e for e in self.events if e.kind == kind]

@@ -17,6 +17,7 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
+from bt_blind.events import EventKind
 from bt_blind.ticklog import TickLog
 
 __all__ = ["plot_run", "draw_run", "run_items"]
@@ -52,23 +53,27 @@ def run_items(log: TickLog) -> dict[str, list[dict[str, Any]]]:
     }
     for e in _events(log):
         kind, data = e.get("kind"), e.get("data") or {}
-        if kind == "skin_contact" and data.get("footprint"):
+        if kind == EventKind.SKIN_CONTACT and data.get("footprint"):
             out["footprints"].append({"pad": data.get("pad"), "corners": data["footprint"]})
-        elif kind == "scan" and data.get("start") and data.get("end"):
+        elif kind == EventKind.SCAN and data.get("start") and data.get("end"):
             out["scans"].append(data)
-        elif kind == "ft_contact" and data.get("p") is not None:
+        elif kind == EventKind.FT_CONTACT and data.get("p") is not None:
             out["contacts"].append(data)
-        elif kind == "object_localized":
+        elif kind == EventKind.OBJECT_LOCALIZED:
             if isinstance(data.get("shape"), dict):
                 out["shapes"].append(data["shape"])
                 out["centres"].append({"center": data["shape"].get("center")})
             elif data.get("center") is not None:
                 out["centres"].append({"center": data["center"]})
-        elif kind == "grasp_attempt" and data.get("pose") is not None:
+        elif kind == EventKind.GRASP_ATTEMPT and data.get("pose") is not None:
             out["grasps"].append(
                 {"pose": data["pose"], "success": None, "index": data.get("index")}
             )
-        elif kind == "grasp_result" and out["grasps"] and out["grasps"][-1]["success"] is None:
+        elif (
+            kind == EventKind.GRASP_RESULT
+            and out["grasps"]
+            and out["grasps"][-1]["success"] is None
+        ):
             out["grasps"][-1]["success"] = bool(data.get("success"))
     out["truth"] = list(log.truth)
     return out

@@ -33,24 +33,18 @@ from py_trees.common import Status
 
 from bt_blind.account import account_of, goal_problem
 from bt_blind.errors import HardwareError, UsageError
-from bt_blind.events import Event, EventLog, _jsonable
+from bt_blind.events import Event, EventKind, EventLog, _jsonable
 from bt_blind.loader import LoadedTree, NodeInfo, load_tree
+from bt_blind.status import RunStatus
 from hardware.interfaces import RigFault
 
 __all__ = [
     "Runner",
     "RunResult",
+    "RunStatus",
     "run_tree",
-    "EXIT_INTERRUPTED",
-    "exit_code_for",
     "fault_device",
 ]
-
-#: Exit code of an interrupted run (Ctrl-C or a stop request), as shells report SIGINT.
-EXIT_INTERRUPTED = 130
-
-_EXIT = {"SUCCESS": 0, "FAILURE": 1, "TIMEOUT": 1, "INTERRUPTED": EXIT_INTERRUPTED, "FAULT": 3}
-
 
 #: The devices a rig fault's message may start with ("arm: ...", "gripper at IP:PORT: ...").
 _DEVICES = ("arm", "skin", "gripper", "watchdog")
@@ -63,23 +57,17 @@ def fault_device(message: str) -> str | None:
     return words[0] if words and words[0] in _DEVICES else None
 
 
-def exit_code_for(status: str) -> int:
-    """The CLI exit code of a run status (SUCCESS 0, FAILURE/TIMEOUT 1, INTERRUPTED 130, FAULT 3)."""
-    return _EXIT.get(status, 1)
-
-
 @dataclass
 class RunResult:
     """How a run ended.
 
-    ``status`` is ``SUCCESS``, ``FAILURE``, ``TIMEOUT`` (max rig time reached),
-    ``INTERRUPTED`` (Ctrl-C or a stop request) or ``FAULT`` (only seen by
-    observers: the runner raises HardwareError). Times are seconds; the
+    ``status`` is a :class:`RunStatus` (``FAULT`` only seen by observers: the runner
+    raises HardwareError). Times are seconds; the
     real-time factor is rig time over wall time (None if too short to measure).
     ``objects_*`` come from ``rig.info()`` (None on the null rig).
     """
 
-    status: str
+    status: RunStatus
     ticks: int
     rig_time_s: float
     wall_time_s: float
@@ -95,13 +83,13 @@ class RunResult:
     @property
     def exit_code(self) -> int:
         """The CLI's exit code for this result."""
-        return exit_code_for(self.status)
+        return self.status.exit_code
 
     def to_json(self) -> dict[str, Any]:
         """The ``--json`` object: status, ticks, times, objects, reason, event counts, rig info."""
         kinds = Counter(e.kind for e in self.events)
         return {
-            "status": self.status,
+            "status": self.status.value,
             "ticks": self.ticks,
             "rig_time_s": round(self.rig_time_s, 6),
             "wall_time_s": round(self.wall_time_s, 6),
@@ -248,24 +236,24 @@ class Runner:
             node = node.parent
         return "/".join(reversed(names)) or None
 
-    def _reason(self, status: str) -> str | None:
-        if status == "FAILURE":
-            failures = self.events.of_kind("failure")
+    def _reason(self, status: RunStatus) -> str | None:
+        if status is RunStatus.FAILURE:
+            failures = self.events.of_kind(EventKind.FAILURE)
             if failures:
                 return failures[-1].message
             tip = self.root.tip()
             return (tip.feedback_message if tip is not None else "") or "the tree failed"
-        if status == "TIMEOUT":
+        if status is RunStatus.TIMEOUT:
             return f"max time of {self.max_time:g} s of rig time reached"
-        if status == "INTERRUPTED":
+        if status is RunStatus.INTERRUPTED:
             return self._stop_reason or "interrupted (Ctrl-C)"
         return None
 
-    def _result(self, status: str, reason: str | None = None) -> RunResult:
+    def _result(self, status: RunStatus, reason: str | None = None) -> RunResult:
         try:
             info = (
                 dict(self.rig.info())
-                if status != "FAULT"
+                if status is not RunStatus.FAULT
                 else {"rig": getattr(self.rig, "name", None)}
             )
         except Exception:
@@ -292,43 +280,43 @@ class Runner:
         self._reset_blackboard()
         self.wall_start = time.perf_counter()
         self.rig_start = float(self.rig.clock.now())
-        status: str
+        status: RunStatus
         try:
             try:
                 self.tree.setup(rig=self.rig, events=self.events)
                 self._notify("on_setup")
                 while True:
                     if self._stop_reason is not None:
-                        status = "INTERRUPTED"
+                        status = RunStatus.INTERRUPTED
                         break
                     if self.rig_time() >= self.max_time - 1e-9:
-                        status = "TIMEOUT"
+                        status = RunStatus.TIMEOUT
                         break
                     self.rig.advance(self.dt)
                     self.tree.tick()
                     self.tick_count += 1
                     self._notify("on_tick")
                     if self.root.status in (Status.SUCCESS, Status.FAILURE):
-                        status = self.root.status.name
+                        status = RunStatus(self.root.status.name)
                         break
                 check = getattr(self.rig, "check", None)
                 if check is not None:
                     check()  # a device fault that ended the tree is a fault, not its outcome
             except KeyboardInterrupt as e:
                 self._safe_stop()  # the arm first: the behaviours' own stops may wait on a mute link
-                status = "INTERRUPTED"
+                status = RunStatus.INTERRUPTED
                 self.request_stop(str(e) or "interrupted (Ctrl-C)")
         except RigFault as e:
             self._safe_stop()
             message = str(e) or type(e).__name__
             doing = self._doing()
             self.events.emit(
-                Event(self.rig_time() + self.rig_start, "fault", "runner", message, {})
+                Event(self.rig_time() + self.rig_start, EventKind.FAULT, "runner", message, {})
             )
             self._stop_tree()
             self._safe_stop()
             self._shutdown_tree()
-            self.result = self._result("FAULT", f"rig fault: {message}")
+            self.result = self._result(RunStatus.FAULT, f"rig fault: {message}")
             self.result.info["fault"] = {
                 "device": fault_device(message),
                 "message": message,
@@ -346,11 +334,13 @@ class Runner:
         self._safe_stop()
         self._shutdown_tree()
         goal_reason = None
-        if status == "SUCCESS":
+        if status is RunStatus.SUCCESS:
             goal_reason = goal_problem(self.loaded.goal, account_of(self.events.events))
             if goal_reason is not None:
-                status = "FAILURE"
-                self.events.emit(Event(self.rig.clock.now(), "failure", "goal", goal_reason, {}))
+                status = RunStatus.FAILURE
+                self.events.emit(
+                    Event(self.rig.clock.now(), EventKind.FAILURE, "goal", goal_reason, {})
+                )
         self.result = self._result(status, goal_reason)
         self._notify("on_finish", self.result)
         return self.result

@@ -33,6 +33,8 @@ import time
 from collections.abc import Sequence
 from typing import TextIO
 
+from bt_blind.status import RunStatus
+
 __all__ = ["SUPERVISED_ENV", "STOP_BOUND_S", "is_supervised", "wants_supervisor", "supervise"]
 
 #: Set (to "1") in the child's environment: the child runs the tree itself.
@@ -116,7 +118,7 @@ def supervise(argv: Sequence[str], *, err: TextIO | None = None, out: TextIO | N
     print(f"bt-blind: error: rig fault: {message}", file=err, flush=True)
     if "--json" in argv:
         result = {
-            "status": "FAULT",
+            "status": RunStatus.FAULT.value,
             "reason": f"rig fault: {message}",
             "exit_code": _EXIT_FAULT,
             "rig": "real",

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from hardware.interfaces import RigFault
 
-__all__ = ["HardwareInputError", "RigFault"]
+__all__ = ["HardwareInputError", "HardwareInputErrors", "RigFault"]
 
 
 class HardwareInputError(ValueError):
@@ -35,3 +35,25 @@ class HardwareInputError(ValueError):
             if self.col is not None:
                 loc += f":{self.col}"
         return f"{loc}: {self.message}" if loc else self.message
+
+
+class HardwareInputErrors(HardwareInputError):
+    """Every mistake found in one input (a scene or rig-config file), in the file's order.
+
+    ``errors`` lists them; the first gives the location. The message carries the later
+    mistakes on their own lines, so a caller that prints only "location: message"
+    still shows every one of them.
+    """
+
+    def __init__(self, errors: list[HardwareInputError]) -> None:
+        flat = [
+            x for e in errors for x in (e.errors if isinstance(e, HardwareInputErrors) else [e])
+        ]
+        flat.sort(key=lambda e: (e.line or 0, e.col or 0))
+        first = flat[0]
+        rest = "".join("\n" + HardwareInputError.__str__(e) for e in flat[1:])
+        super().__init__(first.message + rest, first.path, first.line, first.col)
+        self.errors = flat
+
+    def __str__(self) -> str:
+        return "\n".join(HardwareInputError.__str__(e) for e in self.errors)

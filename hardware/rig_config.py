@@ -24,7 +24,7 @@ import yaml
 
 from hardware.airskin.geometry import PAD_LINKS
 from hardware.config_reader import ConfigReader, node_kind
-from hardware.errors import HardwareInputError
+from hardware.errors import HardwareInputError, HardwareInputErrors
 from hardware.interfaces import PadGeometry, Workspace, quat_from_euler
 from hardware.safety import SafetyLimits
 from hardware.touch import TouchParams
@@ -134,19 +134,8 @@ class RigConfig:
     ft: FtConfig = field(default_factory=FtConfig)
 
 
-class RigConfigError(HardwareInputError):
+class RigConfigError(HardwareInputErrors):
     """Every mistake in one rig config; ``errors`` lists them, the first one gives the location."""
-
-    def __init__(self, errors: list[HardwareInputError]) -> None:
-        first = errors[0]
-        # The message carries the later mistakes on their own lines, so a caller that
-        # prints only "location: message" still shows every one of them.
-        rest = "".join("\n" + HardwareInputError.__str__(e) for e in errors[1:])
-        super().__init__(first.message + rest, first.path, first.line, first.col)
-        self.errors = list(errors)
-
-    def __str__(self) -> str:
-        return "\n".join(HardwareInputError.__str__(e) for e in self.errors)
 
 
 _TOP = ("name", "robot", "gripper", "skin", "workspace", "safety", "watchdog", "ft")
@@ -180,7 +169,6 @@ def parse_rig_config(text: str, path: str = "<config>") -> RigConfig:
     finally:
         loader.dispose()
     if r.errors:
-        r.errors.sort(key=lambda e: (e.line or 0, e.col or 0))
         raise RigConfigError(r.errors)
     assert cfg is not None
     return cfg

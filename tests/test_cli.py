@@ -246,6 +246,14 @@ def test_sim_input_mistakes_exit_2_with_their_location(capsys, tree_file):
     scene = tree_file("objects:\n  - {type: can, xy: [0, 0.6]}\nfriction: lots\n", "scene.yaml")
     rc, _, err = run(capsys, "run", "examples/hello", "--scene", str(scene))
     assert rc == 2 and f"{scene}:" in err and "Traceback" not in err
+    # every mistake of the file, each on its own located line
+    scene = tree_file("objects:\n  - {type: cann, xy: [0.1]}\nfriction: lots\n", "scene2.yaml")
+    rc, _, err = run(capsys, "run", "examples/hello", "--scene", str(scene))
+    lines = err.strip().splitlines()
+    assert rc == 2 and "Traceback" not in err and len(lines) == 3, err
+    assert lines[0].startswith(f"bt-blind: error: {scene}:2:12: unknown object type 'cann'")
+    assert lines[1].startswith(f"{scene}:2:22: xy must be a list of two numbers")
+    assert lines[2].startswith(f"{scene}:3:11: friction must be a number")
 
 
 def test_trees_lists_the_bundled_trees_and_their_interfaces(capsys):

@@ -13,6 +13,7 @@ from bt_blind.errors import HardwareError, SetupError, TreeLoadErrors, UsageErro
 from bt_blind.loader import load_tree_text
 from bt_blind.registry import Registry
 from bt_blind.runner import Runner, RunResult, run_tree
+from bt_blind.status import RunStatus, exit_code_for
 from hardware.interfaces import RigFault
 from hardware.null import NullRig
 
@@ -99,6 +100,24 @@ def test_timeout_at_max_rig_time_stops_the_rig(null_rig):
     assert result.reason == "max time of 2 s of rig time reached"
     assert null_rig.stopped
     assert t.root.status == Status.INVALID  # the running behaviour was stopped
+
+
+def test_a_run_status_is_an_enum_that_reads_and_writes_as_its_name(null_rig):
+    result = Runner(tree("root: {behaviour: Running}\n"), null_rig, max_time=0.1).run()
+    assert result.status is RunStatus.TIMEOUT
+    assert json.loads(json.dumps(result.to_json()))["status"] == "TIMEOUT"
+    assert f"{result.status} ({result.ticks} ticks)" == "TIMEOUT (5 ticks)"
+    # a status read back from a result file compares equal to its member
+    assert RunStatus("FAULT") is RunStatus.FAULT and "SUCCESS" == RunStatus.SUCCESS
+    codes = {s: exit_code_for(s.value) for s in RunStatus}
+    assert codes == {
+        RunStatus.SUCCESS: 0,
+        RunStatus.FAILURE: 1,
+        RunStatus.TIMEOUT: 1,
+        RunStatus.INTERRUPTED: 130,
+        RunStatus.FAULT: 3,
+    }
+    assert exit_code_for("no such status") == 1
 
 
 def test_request_stop_from_an_observer(null_rig):

@@ -17,6 +17,7 @@ from typing import Any, Protocol
 from bt_blind.experiments.campaigns import RunSpec
 from bt_blind.experiments.executors import Outcome
 from bt_blind.experiments.store import ResultStore
+from bt_blind.status import RunStatus
 
 __all__ = ["CampaignProgress", "CampaignSummary", "run_campaign", "success_rate"]
 
@@ -114,7 +115,8 @@ def run_campaign(
                             outcome.spec.run_id, outcome.error, outcome.spec.to_json()
                         )
                     elif (
-                        outcome.result is not None and outcome.result.get("status") != "INTERRUPTED"
+                        outcome.result is not None
+                        and outcome.result.get("status") != RunStatus.INTERRUPTED
                     ):
                         if store.append(outcome.result):
                             new += 1

@@ -23,7 +23,9 @@ from collections import Counter
 from collections.abc import Iterator
 from typing import Any
 
+from bt_blind.events import EventKind
 from bt_blind.experiments.campaigns import RunSpec
+from bt_blind.status import RunStatus
 
 __all__ = [
     "run_spec",
@@ -158,9 +160,9 @@ def _attempts(events: list[Any]) -> int:
     attempt number before any grasp result, is not another attempt."""
     count, last = 0, None
     for e in events:
-        if e.kind == "grasp_result":
+        if e.kind == EventKind.GRASP_RESULT:
             last = None
-        elif e.kind == "grasp_attempt":
+        elif e.kind == EventKind.GRASP_ATTEMPT:
             index = e.data.get("index") if isinstance(e.data, dict) else None
             if index is None or index != last:
                 count += 1
@@ -188,8 +190,8 @@ def summarise(spec: RunSpec, run: Any, info: dict[str, Any], wall_s: float) -> d
     """The result line of a finished run (``run`` is the runner's RunResult)."""
     events = list(getattr(run, "events", []) or [])
     kinds = Counter(e.kind for e in events)
-    binned = [e for e in events if e.kind == "object_binned"]
-    failures = [e for e in events if e.kind == "failure"]
+    binned = [e for e in events if e.kind == EventKind.OBJECT_BINNED]
+    failures = [e for e in events if e.kind == EventKind.FAILURE]
     total = info.get("objects_total")
     n_in = info.get("objects_in_bin")
     if total is None and spec.rig != "null":
@@ -198,12 +200,12 @@ def summarise(spec: RunSpec, run: Any, info: dict[str, Any], wall_s: float) -> d
     if isinstance(total, int) and total > 0 and isinstance(n_in, int):
         success = n_in / total
     reason = getattr(run, "reason", None)
-    if reason is None and failures and run.status != "SUCCESS":
+    if reason is None and failures and run.status != RunStatus.SUCCESS:
         reason = failures[-1].message
     if reason is None and success is not None and success < 1.0:
         # The tree ended (e.g. its sweep reached the end) but left objects behind.
         reason = f"tree ended {run.status} with {total - n_in} of {total} object(s) not binned"
-    grasp_results = [e for e in events if e.kind == "grasp_result"]
+    grasp_results = [e for e in events if e.kind == EventKind.GRASP_RESULT]
     return {
         "version": RESULT_VERSION,
         **spec.identity(),
@@ -219,7 +221,7 @@ def summarise(spec: RunSpec, run: Any, info: dict[str, Any], wall_s: float) -> d
             "objects": [p.to_json() for p in spec.objects],
             **({"settings": spec.scene} if getattr(spec, "scene", None) else {}),
         },
-        "status": run.status,
+        "status": str(run.status),
         "reason": reason,
         "objects_total": total,
         "objects_in_bin": n_in,
@@ -288,7 +290,7 @@ def _kept_log(spec: RunSpec, result: dict[str, Any], observers: list[Any]) -> di
         return result
     for obs in observers:
         obs.close()
-    cleared = result.get("status") == "SUCCESS" and result.get("success") in (1.0, None)
+    cleared = result.get("status") == RunStatus.SUCCESS and result.get("success") in (1.0, None)
     if spec.keep_log == "failed" and cleared:
         with contextlib.suppress(OSError):
             os.unlink(spec.log)
@@ -319,7 +321,7 @@ class _FaultResult:
     """What a run that ended in a hardware fault reports (the runner raised instead of returning)."""
 
     def __init__(self, runner: Any, message: str) -> None:
-        self.status = "FAULT"
+        self.status = RunStatus.FAULT
         self.reason = message
         self.ticks = getattr(runner, "tick_count", 0)
         rig = getattr(runner, "rig", None)

@@ -16,6 +16,8 @@ from typing import Any
 
 import numpy as np
 
+from bt_blind.status import RunStatus
+
 __all__ = [
     "PAPER",
     "PAPER_TIMES",
@@ -179,7 +181,9 @@ def reason_of(r: dict) -> str | None:
 
 def run_failed(r: dict) -> bool:
     """Whether a run did not bin every object (or its tree did not succeed)."""
-    return r.get("status") != "SUCCESS" or (r.get("success") is not None and r["success"] < 1.0)
+    return r.get("status") != RunStatus.SUCCESS or (
+        r.get("success") is not None and r["success"] < 1.0
+    )
 
 
 class LeftBehind(Enum):

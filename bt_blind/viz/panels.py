@@ -14,6 +14,7 @@ from rich.console import Console, ConsoleOptions, RenderResult
 from rich.table import Table
 from rich.text import Text
 
+from bt_blind.events import EventKind
 from bt_blind.viz.model import TreeSpec, ViewState, format_value, running_path
 
 __all__ = [
@@ -388,9 +389,9 @@ def event_line(e: dict[str, Any]) -> Text:
     t.append(f" {e.get('node', '')}: ", style="bold")
     msg = str(e.get("message", ""))
     data = e.get("data") or {}
-    if kind == "skin_contact" and "pad" in data and str(data["pad"]) not in msg:
+    if kind == EventKind.SKIN_CONTACT and "pad" in data and str(data["pad"]) not in msg:
         msg += f" [pad {data['pad']}]"
-    if kind == "grasp_result" and "success" in data and not msg:
+    if kind == EventKind.GRASP_RESULT and "success" in data and not msg:
         msg = "success" if data["success"] else "failed"
     t.append(msg)
     return t

@@ -26,13 +26,14 @@ from __future__ import annotations
 
 import difflib
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 import yaml
 
-from hardware.errors import HardwareInputError
+from hardware.errors import HardwareInputError, HardwareInputErrors
 from hardware.sim.arena import BASKET, ROBOT_BASE_RADIUS, TABLE
 from hardware.sim.fidelity import DEFAULT_PROFILE, FIDELITY_BOUNDS, PROFILES, profile_defaults
 from hardware.sim.objects import OBJECT_TYPES
@@ -322,23 +323,33 @@ class YamlDoc:
         return _kind(node)
 
     def mapping(
-        self, node: yaml.Node, what: str, keys: tuple[str, ...]
+        self,
+        node: yaml.Node,
+        what: str,
+        keys: tuple[str, ...],
+        errors: list[HardwareInputError] | None = None,
     ) -> dict[str, tuple[yaml.Node, yaml.Node]]:
-        """Key -> (key node, value node) of a mapping node, rejecting unknown and repeated keys."""
+        """Key -> (key node, value node) of a mapping node, rejecting unknown and repeated keys.
+
+        With ``errors``, a bad key is kept there and left out, and the rest is read.
+        """
         if not isinstance(node, yaml.MappingNode):
             raise self.error(node, f"{what} must be a mapping, got {_kind(node)}")
         out: dict[str, tuple[yaml.Node, yaml.Node]] = {}
         for knode, vnode in node.value:
             key = self.value(knode)
+            problem = None
             if not isinstance(key, str):
-                raise self.error(knode, f"{what}: keys must be names, got {key!r}")
-            if keys and key not in keys:
-                raise self.error(
-                    knode,
-                    f"unknown key {key!r} in {what}{_suggest(key, keys)}; expected one of: {', '.join(keys)}",
-                )
-            if key in out:
-                raise self.error(knode, f"{what}: key {key!r} given twice")
+                problem = f"{what}: keys must be names, got {key!r}"
+            elif keys and key not in keys:
+                problem = f"unknown key {key!r} in {what}{_suggest(key, keys)}; expected one of: {', '.join(keys)}"
+            elif key in out:
+                problem = f"{what}: key {key!r} given twice"
+            if problem is not None:
+                if errors is None:
+                    raise self.error(knode, problem)
+                errors.append(self.error(knode, problem))
+                continue
             out[key] = (knode, vnode)
         return out
 
@@ -374,11 +385,18 @@ def _numbers(
     defaults: dict[str, Any],
     bounds: dict[str, tuple[float, float]],
 ) -> dict[str, Any]:
-    """A mapping of numeric settings whose keys are those of ``defaults``."""
+    """A mapping of numeric settings whose keys are those of ``defaults`` (every mistake
+    in it reported)."""
     out: dict[str, Any] = {}
-    for key, (_kn, vn) in doc.mapping(node, section, tuple(defaults)).items():
+    errors: list[HardwareInputError] = []
+    for key, (_kn, vn) in doc.mapping(node, section, tuple(defaults), errors).items():
         lo, hi = bounds.get(key, (0.0, math.inf))
-        out[key] = _number(doc, vn, f"{section}.{key}", lo, hi)
+        try:
+            out[key] = _number(doc, vn, f"{section}.{key}", lo, hi)
+        except HardwareInputError as e:
+            errors.append(e)
+    if errors:
+        raise HardwareInputErrors(errors)
     return out
 
 
@@ -398,109 +416,145 @@ def parse_scene_node(doc: YamlDoc, node: yaml.Node, name: str) -> Scene:
     Another file format that embeds scenes (a campaign file) composes its text
     with :class:`YamlDoc` and hands each scene mapping here, so every mistake
     is located in that file. ``name`` is used when the mapping has no ``name``.
+    Every mistake of the mapping is reported at once (:class:`HardwareInputErrors`).
     """
-    path = doc.path
-    top = doc.mapping(node, "the scene", _TOP_KEYS)
-    kwargs: dict[str, Any] = {"source": path, "name": name}
-    if "name" in top:
-        v = doc.value(top["name"][1])
-        if not isinstance(v, str) or not v:
-            raise doc.error(top["name"][1], f"name must be a string, got {_kind(top['name'][1])}")
-        kwargs["name"] = v
-    if "seed" in top:
-        node = top["seed"][1]
-        v = doc.value(node)
-        if isinstance(v, bool) or not isinstance(v, int) or v < 0:
-            raise doc.error(node, f"seed must be a non-negative integer, got {_kind(node)}")
-        kwargs["seed"] = int(v)
-    if "friction" in top:
-        kwargs["friction"] = _number(doc, top["friction"][1], "friction", 0.0, 5.0)
-    if "table_z" in top:
-        lo, hi = TABLE_Z_RANGE
-        kwargs["table_z"] = _number(doc, top["table_z"][1], "table_z", lo, hi)
-    if "noise" in top:
-        kwargs["noise"] = _numbers(doc, "noise", top["noise"][1], DEFAULT_NOISE, {})
-    if "rates" in top:
-        rates = _numbers(
-            doc, "rates", top["rates"][1], DEFAULT_RATES, {k: (1.0, 2000.0) for k in DEFAULT_RATES}
-        )
-        kwargs["rates"] = rates
-        merged = {**DEFAULT_RATES, **rates}
-        for key in ("skin_hz", "ft_hz"):
-            if merged[key] > merged["physics_hz"]:
-                node = top["rates"][1]
-                raise doc.error(
-                    node,
-                    f"rates.{key} ({merged[key]:g}) cannot exceed rates.physics_hz ({merged['physics_hz']:g})",
-                )
-    if "placement_jitter" in top:
-        kwargs["placement_jitter"] = _numbers(
-            doc,
-            "placement_jitter",
-            top["placement_jitter"][1],
-            DEFAULT_JITTER,
-            {"xy": (0.0, 0.02), "yaw_deg": (0.0, 10.0)},
-        )
-    if "profile" in top:
-        pnode = top["profile"][1]
-        pv = doc.value(pnode)
-        if not isinstance(pv, str) or pv not in PROFILES:
-            raise doc.error(
-                pnode,
-                f"profile must be one of {', '.join(PROFILES)}, got {_kind(pnode)}"
-                + (_suggest(pv, tuple(PROFILES)) if isinstance(pv, str) else ""),
-            )
-        kwargs["profile"] = pv
-    if "fidelity" in top:
-        kwargs["fidelity"] = _numbers(
-            doc,
-            "fidelity",
-            top["fidelity"][1],
-            PROFILES[DEFAULT_PROFILE]["fidelity"],
-            FIDELITY_BOUNDS,
-        )
-    if "faults" in top:
-        kwargs["faults"] = _faults(doc, top["faults"][1])
-    if "detector" in top:
-        kwargs["detector"] = _detector(doc, top["detector"][1])
+    errors: list[HardwareInputError] = []
+    top = doc.mapping(node, "the scene", _TOP_KEYS, errors)
+    kwargs: dict[str, Any] = {"source": doc.path, "name": name}
+    for key, read in _TOP_READERS.items():
+        if key in top:
+            try:
+                kwargs[key] = read(doc, top[key][1])
+            except HardwareInputError as e:
+                errors.append(e)
     objects: list[ObjectSpec] = []
     if "objects" in top:
         onode = top["objects"][1]
         if isinstance(onode, yaml.ScalarNode) and onode.tag.endswith(":null"):
             pass
         elif not isinstance(onode, yaml.SequenceNode):
-            raise doc.error(
-                onode, f"objects must be a list of {{type, xy, yaw_deg}}, got {_kind(onode)}"
+            errors.append(
+                doc.error(
+                    onode, f"objects must be a list of {{type, xy, yaw_deg}}, got {_kind(onode)}"
+                )
             )
         else:
             for item in onode.value:
-                objects.append(_object(doc, item, objects))
+                try:
+                    objects.append(_object(doc, item, objects))
+                except HardwareInputError as e:
+                    errors.append(e)
+    if errors:
+        raise HardwareInputErrors(errors)
     kwargs["objects"] = objects
     return Scene(**kwargs)
 
 
-def _object(doc: YamlDoc, node: yaml.Node, others: list[ObjectSpec]) -> ObjectSpec:
-    m = doc.mapping(node, "an object", _OBJECT_KEYS)
-    if "type" not in m:
-        raise doc.error(node, "an object needs a 'type' (one of: " + ", ".join(OBJECT_TYPES) + ")")
-    if "xy" not in m:
-        raise doc.error(node, "an object needs 'xy: [x, y]' (its base position on the table, m)")
-    tnode = m["type"][1]
-    tname = doc.value(tnode)
-    if not isinstance(tname, str):
-        raise doc.error(tnode, f"type must be a name, got {_kind(tnode)}")
-    if tname not in OBJECT_TYPES:
+def _name(doc: YamlDoc, node: yaml.Node) -> str:
+    v = doc.value(node)
+    if not isinstance(v, str) or not v:
+        raise doc.error(node, f"name must be a string, got {_kind(node)}")
+    return v
+
+
+def _seed(doc: YamlDoc, node: yaml.Node) -> int:
+    v = doc.value(node)
+    if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+        raise doc.error(node, f"seed must be a non-negative integer, got {_kind(node)}")
+    return int(v)
+
+
+def _rates(doc: YamlDoc, node: yaml.Node) -> dict[str, Any]:
+    rates = _numbers(doc, "rates", node, DEFAULT_RATES, {k: (1.0, 2000.0) for k in DEFAULT_RATES})
+    merged = {**DEFAULT_RATES, **rates}
+    for key in ("skin_hz", "ft_hz"):
+        if merged[key] > merged["physics_hz"]:
+            raise doc.error(
+                node,
+                f"rates.{key} ({merged[key]:g}) cannot exceed rates.physics_hz ({merged['physics_hz']:g})",
+            )
+    return rates
+
+
+def _profile(doc: YamlDoc, node: yaml.Node) -> str:
+    pv = doc.value(node)
+    if not isinstance(pv, str) or pv not in PROFILES:
         raise doc.error(
-            tnode,
-            f"unknown object type {tname!r}{_suggest(tname, tuple(OBJECT_TYPES))}; known types: {', '.join(OBJECT_TYPES)}",
+            node,
+            f"profile must be one of {', '.join(PROFILES)}, got {_kind(node)}"
+            + (_suggest(pv, tuple(PROFILES)) if isinstance(pv, str) else ""),
         )
-    xnode = m["xy"][1]
-    if not isinstance(xnode, yaml.SequenceNode) or len(xnode.value) != 2:
-        raise doc.error(xnode, f"xy must be a list of two numbers [x, y], got {_kind(xnode)}")
-    x = _number(doc, xnode.value[0], "xy[0]")
-    y = _number(doc, xnode.value[1], "xy[1]")
-    yaw = _number(doc, m["yaw_deg"][1], "yaw_deg", -360.0, 360.0) if "yaw_deg" in m else 0.0
-    spec = ObjectSpec(tname, (x, y), yaw)
+    return pv
+
+
+#: How each top-level key of a scene is read (``objects`` apart: each object on its own).
+_TOP_READERS: dict[str, Callable[[YamlDoc, yaml.Node], Any]] = {
+    "name": _name,
+    "seed": _seed,
+    "friction": lambda doc, n: _number(doc, n, "friction", 0.0, 5.0),
+    "table_z": lambda doc, n: _number(doc, n, "table_z", *TABLE_Z_RANGE),
+    "noise": lambda doc, n: _numbers(doc, "noise", n, DEFAULT_NOISE, {}),
+    "rates": _rates,
+    "placement_jitter": lambda doc, n: _numbers(
+        doc, "placement_jitter", n, DEFAULT_JITTER, {"xy": (0.0, 0.02), "yaw_deg": (0.0, 10.0)}
+    ),
+    "profile": _profile,
+    "fidelity": lambda doc, n: _numbers(
+        doc, "fidelity", n, PROFILES[DEFAULT_PROFILE]["fidelity"], FIDELITY_BOUNDS
+    ),
+    "faults": lambda doc, n: _faults(doc, n),
+    "detector": lambda doc, n: _detector(doc, n),
+}
+
+
+def _object(doc: YamlDoc, node: yaml.Node, others: list[ObjectSpec]) -> ObjectSpec:
+    """One object of the list, every mistake in it reported; placed against ``others``."""
+    errors: list[HardwareInputError] = []
+    m = doc.mapping(node, "an object", _OBJECT_KEYS, errors)
+    tname: str | None = None
+    if "type" not in m:
+        errors.append(
+            doc.error(node, "an object needs a 'type' (one of: " + ", ".join(OBJECT_TYPES) + ")")
+        )
+    else:
+        tnode = m["type"][1]
+        v = doc.value(tnode)
+        if not isinstance(v, str):
+            errors.append(doc.error(tnode, f"type must be a name, got {_kind(tnode)}"))
+        elif v not in OBJECT_TYPES:
+            errors.append(
+                doc.error(
+                    tnode,
+                    f"unknown object type {v!r}{_suggest(v, tuple(OBJECT_TYPES))}; known types: {', '.join(OBJECT_TYPES)}",
+                )
+            )
+        else:
+            tname = v
+    xy: tuple[float, float] | None = None
+    xnode = m["xy"][1] if "xy" in m else None
+    if xnode is None:
+        errors.append(
+            doc.error(node, "an object needs 'xy: [x, y]' (its base position on the table, m)")
+        )
+    elif not isinstance(xnode, yaml.SequenceNode) or len(xnode.value) != 2:
+        errors.append(
+            doc.error(xnode, f"xy must be a list of two numbers [x, y], got {_kind(xnode)}")
+        )
+    else:
+        try:
+            xy = (_number(doc, xnode.value[0], "xy[0]"), _number(doc, xnode.value[1], "xy[1]"))
+        except HardwareInputError as e:
+            errors.append(e)
+    yaw = 0.0
+    if "yaw_deg" in m:
+        try:
+            yaw = _number(doc, m["yaw_deg"][1], "yaw_deg", -360.0, 360.0)
+        except HardwareInputError as e:
+            errors.append(e)
+    if errors:
+        raise HardwareInputErrors(errors)
+    assert tname is not None and xy is not None and xnode is not None
+    spec = ObjectSpec(tname, xy, yaw)
     mark = xnode.start_mark
     _check_placement(spec, others, doc.path, mark.line + 1, mark.column + 1)
     return spec

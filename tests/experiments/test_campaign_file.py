@@ -20,7 +20,7 @@ from bt_blind.experiments.campaigns import (
     shipped_campaigns,
 )
 from bt_blind.experiments.runone import scene_for
-from bt_blind.runner import exit_code_for
+from bt_blind.status import exit_code_for
 from bt_blind.ticklog import read_log
 
 REPO = Path(__file__).resolve().parents[2]

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from hardware.errors import HardwareInputError
+from hardware.errors import HardwareInputError, HardwareInputErrors
 from hardware.sim import OBJECT_TYPES, ObjectSpec, Scene, load_scene, parse_object_spec, parse_scene
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -70,6 +70,38 @@ def test_unknown_keys_types_and_syntax() -> None:
     assert "unknown pad 'wrist3'" in err.message
     err = _error("detector: {kind: fancy}\n")
     assert "sigma" in err.message and err.col == 18
+
+
+def test_every_mistake_of_a_scene_is_reported_at_once_in_the_files_order() -> None:
+    text = (
+        "seed: -1\n"
+        "rates: {skin_hz: 9000, ft_hzz: 3}\n"
+        "objects:\n"
+        "  - {type: cann, xy: [0.1]}\n"  # two mistakes in one object
+        "  - {type: can, xy: [0.0, 0.6], yaw: 3}\n"
+        "  - {type: block, xy: [0.2, 0.6], yaw_deg: 400}\n"
+        "frcition: 0.5\n"
+    )
+    err = _error(text)
+    assert isinstance(err, HardwareInputErrors)
+    places = [(e.line, e.col) for e in err.errors]
+    assert places == sorted(places) and len(places) == 8
+    said = [e.message for e in err.errors]
+    for words in (
+        "seed must be a non-negative integer",
+        "rates.skin_hz must be at most 2000",
+        "unknown key 'ft_hzz' in rates",
+        "unknown object type 'cann' (did you mean 'can'?)",
+        "xy must be a list of two numbers",
+        "unknown key 'yaw' in an object",
+        "yaw_deg must be at most 360",
+        "unknown key 'frcition' in the scene (did you mean 'friction'?)",
+    ):
+        assert sum(words in m for m in said) == 1, (words, said)
+    # the first mistake locates the whole; each line of str() is one located mistake
+    assert (err.line, err.col) == (1, 7)
+    assert str(err).splitlines() == [HardwareInputError.__str__(e) for e in err.errors]
+    assert all(line.startswith("s.yaml:") for line in str(err).splitlines())
 
 
 def test_missing_file() -> None:
