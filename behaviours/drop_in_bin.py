@@ -15,19 +15,18 @@ import numpy as np
 
 from behaviours import geometry as geo
 from behaviours.basket import GripperFootprint, Placed, choose_drop, drop_spot, drop_turns
-from behaviours.legs import zeroed_at_rest
-from behaviours.motion import (
+from behaviours.legs import (
     TRANSIT_ACCEL,
     TRANSIT_SPEED,
-    DrivesArm,
     Leg,
     LegOutcome,
     LegRole,
-    _doc,
     action_leg,
     gripper_idle,
+    zeroed_at_rest,
 )
-from bt_blind.behaviour import Port, Status
+from behaviours.motion import DrivesArm
+from bt_blind.behaviour import Port, Status, param
 from bt_blind.events import EventKind
 from hardware.interfaces import Pose, rotation_matrix
 
@@ -186,10 +185,17 @@ def lower_into_basket(
     return legs
 
 
+#: Ticks in a row with the jaws closed past their empty width: the held object slipped out.
+EMPTY_TICKS = 3
+
+#: Other spots of the basket tried when the object comes to rest on one binned before.
+SPOT_TRIES = 3
+
+
 class LostGrip:
     """The carry's guard: True once the held object is lost (a callable for a :class:`Leg`).
 
-    Jaws closing past ``min_width`` three ticks in a row: the object slipped
+    Jaws closing past ``min_width`` :data:`EMPTY_TICKS` ticks in a row: the object slipped
     out. The contact-based detection alone flickers in motion, so it must fail
     ``lost_ticks`` ticks in a row (and, with ``lost_closing``, the jaws must
     also have closed that much past ``width``, their width at the start).
@@ -228,7 +234,7 @@ class LostGrip:
         missed = self.misses >= self.lost_ticks
         if missed and self.lost_closing is not None:
             missed = st.width < self.width - self.lost_closing
-        self.lost = self.empty >= 3 or missed
+        self.lost = self.empty >= EMPTY_TICKS or missed
         return self.lost
 
 
@@ -236,81 +242,81 @@ class LostGrip:
 class DropInBinParams:
     """Parameters of :class:`DropInBin`."""
 
-    lift: float = _doc(0.12, "First rise by this much (m), at least to carry_z.")
-    carry_z: float = _doc(0.3, "Carry height of the TCP (m): room to pitch the tool down.")
-    drop_z: float | None = _doc(None, "TCP height above the basket (m); default the workspace's.")
-    speed: float = _doc(TRANSIT_SPEED, "Carry speed (m/s).")
-    accel: float = _doc(TRANSIT_ACCEL, "Carry acceleration (m/s^2).")
-    min_width: float = _doc(0.01, "A width below this means the jaws are empty (m).")
-    force: float = _doc(40.0, "Force for opening (N).")
-    settle: float = _doc(0.3, "Rig seconds to wait after opening before the check.")
-    lost_ticks: int = _doc(
+    lift: float = param(0.12, "First rise by this much (m), at least to carry_z.")
+    carry_z: float = param(0.3, "Carry height of the TCP (m): room to pitch the tool down.")
+    drop_z: float | None = param(None, "TCP height above the basket (m); default the workspace's.")
+    speed: float = param(TRANSIT_SPEED, "Carry speed (m/s).")
+    accel: float = param(TRANSIT_ACCEL, "Carry acceleration (m/s^2).")
+    min_width: float = param(0.01, "A width below this means the jaws are empty (m).")
+    force: float = param(40.0, "Force for opening (N).")
+    settle: float = param(0.3, "Rig seconds to wait after opening before the check.")
+    lost_ticks: int = param(
         25, "Ticks in a row without grasp detection that mean the object was lost."
     )
-    lost_closing: float | None = _doc(
+    lost_closing: float | None = param(
         None,
         "If set: missing grasp detection means lost only once the jaws have also closed this "
         "much (m) past their width at the start of the carry (a force-controlled grip closes "
         "on an object that slips out); a heavy block swung fast loses finger contact for a "
         "while but stays between the jaws. None: the detection alone.",
     )
-    carry: Literal["upright", "tool_down"] = _doc(
+    carry: Literal["upright", "tool_down"] = param(
         "upright",
         "upright: keep the lateral grasp's orientation and swing the arm about its base to the "
         "basket, so the object stays standing in the jaws; tool_down: pitch the tool down "
         "first (the object then hangs from the fingers, which a diagonal grasp may not hold).",
     )
-    joint_speed: float = _doc(1.0, "upright carry: base speed of the swing (rad/s).")
-    joint_accel: float = _doc(1.5, "upright carry: base acceleration of the swing (rad/s^2).")
-    hold_depth: float = _doc(
+    joint_speed: float = param(1.0, "upright carry: base speed of the swing (rad/s).")
+    joint_accel: float = param(1.5, "upright carry: base acceleration of the swing (rad/s^2).")
+    hold_depth: float = param(
         0.035,
         "upright carry: the object sits about this far behind the TCP along the approach (m; "
         "the middle of the fingers); the "
         "drop puts the object, not the TCP, over the basket's centre.",
     )
-    place_z: float = _doc(
+    place_z: float = param(
         0.17,
         "upright carry: lower the TCP to this height over the basket before opening (m): the "
         "gripper body clears the basket's 10 cm walls and the object drops only a few cm.",
     )
-    place_speed: float = _doc(0.15, "upright carry: speed of the lowering into the basket (m/s).")
-    place_force: float = _doc(
+    place_speed: float = param(0.15, "upright carry: speed of the lowering into the basket (m/s).")
+    place_force: float = param(
         6.0,
         "upright carry: the lowering stops where the held object meets something (a force "
         "this large on the wrist F/T, zeroed over the basket; N) -- an object binned before.",
     )
-    rest_samples: int = _doc(
+    rest_samples: int = param(
         12,
         "upright carry: ticks of F/T readings at rest over the spot before the lowering; "
         "their mean is tared off and their spread sets its guard (0: place_force alone).",
     )
-    guard_sigmas: float = _doc(
+    guard_sigmas: float = param(
         6.0, "upright carry: the lowering's guard is at least this many rest spreads of force."
     )
-    object_radius: float = _doc(
+    object_radius: float = param(
         0.055,
         "upright carry: least footprint radius (m) of a held object in the basket; the closed "
         "jaw width's half plus 5 mm when that is larger.",
     )
-    wall_margin: float = _doc(
+    wall_margin: float = param(
         0.035,
         "upright carry: keep a dropped object's disc this far (m) inside the basket's outer "
         "size: the wall's thickness and 2.5 cm for where the object really sits in the jaws "
         "(a windex 1.3 cm deeper than hold_depth stood on the wall's top and tipped out).",
     )
-    stack_tolerance: float = _doc(
+    stack_tolerance: float = param(
         0.05,
         "upright carry: a lowering that stops this much above place_z (m) met an object "
         "binned before; that place is marked taken and the next spot is tried (three at "
         "most) before letting go there.",
     )
-    release_gap: float | None = _doc(
+    release_gap: float | None = param(
         None,
         "upright carry: open only this much (m) wider than the held object at the release, "
         "not fully, so the opened fingers need less room among the objects binned before; "
         "None opens fully.",
     )
-    max_turn_deg: float = _doc(
+    max_turn_deg: float = param(
         0.0,
         "upright carry: over the basket the tool may turn about the vertical by up to this "
         "much (deg): first to an approach along the basket's x or y axis (the one pointing "
@@ -318,13 +324,13 @@ class DropInBinParams:
         "tighter), then not at all, then both ways in turn_step_deg steps; the first whose "
         "drop spot keeps clear of the objects binned before is taken. 0: never turn.",
     )
-    turn_step_deg: float = _doc(30.0, "upright carry: step of those turns (deg).")
-    turn_speed: float = _doc(
+    turn_step_deg: float = param(30.0, "upright carry: step of those turns (deg).")
+    turn_speed: float = param(
         0.2,
         "upright carry: speed (m/s) of the line over the basket when it turns the tool: a "
         "fast turn swings a heavy object out of the jaws.",
     )
-    backoff: float = _doc(
+    backoff: float = param(
         0.12,
         "upright carry: after opening, pull the fingers back along the approach this far (m) "
         "before rising, so nothing of the object (a bottle's overhanging head) rests on them.",
@@ -529,7 +535,7 @@ class DropInBin(DrivesArm):
             and self.runner.current is not None
             and self.runner.current.role is LegRole.LOWER_INTO_BASKET
             and float(self.rig.arm.tcp_pose().xyz[2]) > self.place + self.params.stack_tolerance
-            and self.spot_tries < 3
+            and self.spot_tries < SPOT_TRIES
         ):
             # Resting on an object binned before: mark the place taken, try another spot.
             self.spot_tries += 1

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -46,6 +47,12 @@ class FreeSpace:
     def __init__(self, resolution: float = 0.02) -> None:
         self.polygons: list[np.ndarray] = []
         self.resolution = float(resolution)
+
+    def blackboard_view(self) -> dict[str, Any]:
+        """What the viewer and the tick log show of it (not its polygons, nor a memory
+        address that differs from run to run): how many regions are carved, at what
+        resolution."""
+        return {"regions": len(self.polygons), "resolution": self.resolution}
 
     def carve(self, polygon: Sequence[Sequence[float]] | np.ndarray) -> None:
         """Mark a convex polygon as free."""

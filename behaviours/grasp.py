@@ -14,38 +14,34 @@ from typing import Any
 import numpy as np
 
 from behaviours import geometry as geo
-from behaviours.motion import (
+from behaviours.drop_in_bin import DropInBin
+from behaviours.legs import (
     TRANSIT_ACCEL,
     TRANSIT_SPEED,
-    DrivesArm,
     Leg,
     LegOutcome,
     LegRole,
     LegRunner,
-    _doc,
     action_leg,
     gripper_idle,
 )
-from bt_blind.behaviour import Port, Status
+from behaviours.motion import DrivesArm
+from bt_blind.behaviour import Port, Status, param
 from bt_blind.events import EventKind
 from hardware.interfaces import Pose
 
 __all__ = [
     "TryGraspLattice",
     "TryGraspLatticeParams",
-    "DropInBin",
-    "DropInBinParams",
     "BEHAVIOURS",
     "holds_object",
     "GraspPhase",
-    "DropStage",
 ]
 
 
 class GraspPhase(Enum):
     """Where a grasp attempt is: going to the object, lifting it, recovering, backing out."""
 
-    OVER = "over"
     APPROACH = "approach"
     LIFT = "lift"
     FAILED = "failed"
@@ -65,26 +61,26 @@ def holds_object(gripper: Any, min_width: float) -> bool:
 class TryGraspLatticeParams:
     """Parameters of :class:`TryGraspLattice`."""
 
-    behind_min: float = _doc(
+    behind_min: float = param(
         0.0, "Lattice: least offset back from the centre towards the gripper (m)."
     )
-    behind_max: float = _doc(0.04, "Lattice: largest offset back from the centre (m).")
-    behind_steps: int = _doc(3, "Lattice: number of behind values.")
-    side_min: float = _doc(-0.045, "Lattice: sideways offset, right (m).")
-    side_max: float = _doc(0.045, "Lattice: sideways offset, left (m).")
-    side_steps: int = _doc(5, "Lattice: number of sideways values.")
-    yaw_min_deg: float = _doc(-30.0, "Lattice: least rotation about the centre (deg).")
-    yaw_max_deg: float = _doc(30.0, "Lattice: largest rotation about the centre (deg).")
-    yaw_steps: int = _doc(3, "Lattice: number of rotations.")
-    max_attempts: int = _doc(
+    behind_max: float = param(0.04, "Lattice: largest offset back from the centre (m).")
+    behind_steps: int = param(3, "Lattice: number of behind values.")
+    side_min: float = param(-0.045, "Lattice: sideways offset, right (m).")
+    side_max: float = param(0.045, "Lattice: sideways offset, left (m).")
+    side_steps: int = param(5, "Lattice: number of sideways values.")
+    yaw_min_deg: float = param(-30.0, "Lattice: least rotation about the centre (deg).")
+    yaw_max_deg: float = param(30.0, "Lattice: largest rotation about the centre (deg).")
+    yaw_steps: int = param(3, "Lattice: number of rotations.")
+    max_attempts: int = param(
         8, "Close the jaws at most this many times (poses the arm cannot reach are skipped)."
     )
-    tcp_depth: float = _doc(
+    tcp_depth: float = param(
         0.08,
         "Put the TCP (finger tips) this far past the centre estimate (m), so the object sits "
         "between the fingers; it also absorbs the estimate's bias towards the approach side.",
     )
-    min_wrist_deg: float = _doc(
+    min_wrist_deg: float = param(
         0.0,
         "Skip poses whose approach is within this angle of perpendicular to the radial "
         "direction from the base (near a UR wrist singularity); 0 (default) disables: the "
@@ -92,16 +88,16 @@ class TryGraspLatticeParams:
         "without counting, while the shoulder offset keeps the paper's lateral grasp in "
         "front of the robot some 15 deg clear of it.",
     )
-    approach_distance: float = _doc(
+    approach_distance: float = param(
         0.14, "Pre-grasp standoff before the centre along the approach (m)."
     )
-    approach_speed: float = _doc(0.08, "Speed of the final approach (m/s).")
-    transit_speed: float = _doc(TRANSIT_SPEED, "Speed of the other moves (m/s).")
-    accel: float = _doc(TRANSIT_ACCEL, "Acceleration (m/s^2).")
-    clearance: float = _doc(0.12, "Reorient this far above the grasp height (m).")
-    force: float = _doc(60.0, "Grip force (N).")
-    min_width: float = _doc(0.01, "A closed width below this means the jaws are empty (m).")
-    lift: float = _doc(0.08, "Lift after closing, to confirm the object comes along (m).")
+    approach_speed: float = param(0.08, "Speed of the final approach (m/s).")
+    transit_speed: float = param(TRANSIT_SPEED, "Speed of the other moves (m/s).")
+    accel: float = param(TRANSIT_ACCEL, "Acceleration (m/s^2).")
+    clearance: float = param(0.12, "Reorient this far above the grasp height (m).")
+    force: float = param(60.0, "Grip force (N).")
+    min_width: float = param(0.01, "A closed width below this means the jaws are empty (m).")
+    lift: float = param(0.08, "Lift after closing, to confirm the object comes along (m).")
 
 
 class TryGraspLattice(DrivesArm):
@@ -320,7 +316,5 @@ class TryGraspLattice(DrivesArm):
         return geo.lattice_pose(self.center, self.approach, self.lattice[self.attempt])[1]
 
 
-# The drop is its own module; this one registers both (the entry point ``grasp``).
-from behaviours.drop_in_bin import DropInBin, DropInBinParams, DropStage  # noqa: E402
-
+#: The drop is its own module; the entry point ``grasp`` registers both.
 BEHAVIOURS = [TryGraspLattice, DropInBin]

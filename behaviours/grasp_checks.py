@@ -10,10 +10,9 @@ from dataclasses import dataclass
 from behaviours import grasp_plan as gp
 from behaviours import shape_fit as sf
 from behaviours.grasp import holds_object
-from behaviours.motion import _doc
 from behaviours.ranked_grasp import SESSION_PORT, no_session, session_of
 from behaviours.run_memory import MEMORY_PORT, memory_of
-from bt_blind.behaviour import BlindBehaviour, Port, Status
+from bt_blind.behaviour import BlindBehaviour, Port, Status, param
 from bt_blind.events import EventKind
 
 __all__ = [
@@ -35,15 +34,15 @@ __all__ = [
 class RankGraspsParams:
     """Parameters of :class:`RankGrasps`."""
 
-    min_clearance: float = _doc(0.012, "Least room per finger around the object, jaws open (m).")
-    approach_distance: float = _doc(0.22, "Pre-grasp standoff behind the target (m).")
-    free_weight: float = _doc(
+    min_clearance: float = param(0.012, "Least room per finger around the object, jaws open (m).")
+    approach_distance: float = param(0.22, "Pre-grasp standoff behind the target (m).")
+    free_weight: float = param(
         1.0, "Ranking bonus for an approach whose arm corridor is known free (0: off)."
     )
-    basket_margin: float = _doc(
+    basket_margin: float = param(
         0.06, "An arm corridor this close to the basket's walls is blocked (m)."
     )
-    lying_length: float = _doc(
+    lying_length: float = param(
         0.16,
         "A fitted rectangle at least this long (m) is an object lying on its side, too low "
         "for a lateral grasp: grasped from above, jaws across its width, first (0: off).",
@@ -107,14 +106,14 @@ class RankGrasps(BlindBehaviour):
 class CheckJawWidthParams:
     """Parameters of :class:`CheckJawWidth`."""
 
-    min_width: float = _doc(0.01, "A closed width below this means the jaws are empty (m).")
-    width_ratio: float = _doc(
+    min_width: float = param(0.01, "A closed width below this means the jaws are empty (m).")
+    width_ratio: float = param(
         0.55, "Refuse to lift when the closed width is below this fraction of the fitted width."
     )
-    max_width_excess: float = _doc(
+    max_width_excess: float = param(
         0.03, "Refuse to lift when the closed width exceeds the fitted width by this (m)."
     )
-    other_side_tol: float = _doc(
+    other_side_tol: float = param(
         0.015, "A closed width this close to the fitted length is a face grasp too (m)."
     )
 
@@ -209,7 +208,7 @@ class CheckJawWidth(BlindBehaviour):
 class CheckHeldParams:
     """Parameters of :class:`CheckHeld`."""
 
-    min_width: float = _doc(0.01, "A closed width below this means the jaws are empty (m).")
+    min_width: float = param(0.01, "A closed width below this means the jaws are empty (m).")
 
 
 class CheckHeld(BlindBehaviour):

@@ -16,16 +16,9 @@ from typing import Any
 import numpy as np
 
 from behaviours import geometry as geo
-from behaviours.motion import (
-    DrivesArm,
-    Leg,
-    LegOutcome,
-    LegRole,
-    LegRunner,
-    _doc,
-    action_leg,
-)
-from bt_blind.behaviour import BlindBehaviour, Port, Status
+from behaviours.legs import Leg, LegOutcome, LegRole, LegRunner, action_leg
+from behaviours.motion import DrivesArm
+from bt_blind.behaviour import BlindBehaviour, Port, Status, param
 from bt_blind.events import EventKind
 from hardware.interfaces import Footprint, Pose
 
@@ -44,45 +37,45 @@ __all__ = [
 class ScanSettings:
     """Parameters shared by the two F/T scans (Alg. 1's ScanWithContactDetection)."""
 
-    spacing: float | None = _doc(
+    spacing: float | None = param(
         None, "Line spacing w (m); default the gripper's effective width (Alg. 1's w)."
     )
-    scan_speed: float = _doc(
+    scan_speed: float = param(
         0.08, "Scan speed (m/s): slow, so the F/T contact stops the arm before the object moves."
     )
-    scan_accel: float = _doc(0.5, "Scan acceleration (m/s^2).")
-    transit_speed: float = _doc(0.3, "Speed between scan lines, above the object (m/s).")
-    transit_accel: float = _doc(1.0, "Acceleration between scan lines (m/s^2).")
-    force_threshold: float = _doc(3.0, "Lateral force (N) above which the F/T reports contact.")
-    landing_threshold: float = _doc(
+    scan_accel: float = param(0.5, "Scan acceleration (m/s^2).")
+    transit_speed: float = param(0.3, "Speed between scan lines, above the object (m/s).")
+    transit_accel: float = param(1.0, "Acceleration between scan lines (m/s^2).")
+    force_threshold: float = param(3.0, "Lateral force (N) above which the F/T reports contact.")
+    landing_threshold: float = param(
         6.0, "Force (N) that aborts the descent to the probe height (landed on something)."
     )
-    probe_drop: float = _doc(
+    probe_drop: float = param(
         0.02, "Probe this far below the pad's lowest point (m), to meet the object's side."
     )
-    min_clearance: float = _doc(0.02, "Never probe lower than this above the table (m).")
-    max_probe_height: float | None = _doc(
+    min_clearance: float = param(0.02, "Never probe lower than this above the table (m).")
+    max_probe_height: float | None = param(
         0.06,
         "Never probe higher than this above the table (m; None: Alg. 1's pad height only). A "
         "push low on a tall, narrow object slides it instead of toppling it, and the fingers, "
         "not the wider gripper body above them, meet it.",
     )
-    jaws_across: bool = _doc(
+    jaws_across: bool = param(
         True,
         "Probe with the jaw axis across the scan direction: the closed fingers then lead the "
         "gripper body (with the jaws along it, the body's long side juts ahead of the fingers "
         "and meets tall objects high up).",
     )
-    transit_clearance: float = _doc(
+    transit_clearance: float = param(
         0.06, "Move between lines this far above the pad's lowest point (m)."
     )
-    top_clearance: float = _doc(
+    top_clearance: float = param(
         0.03,
         "And this far above the pad's highest point at contact (m): the touched object is no "
         "taller, so the moves between lines pass over it instead of knocking it over.",
     )
-    settle: float = _doc(0.1, "Rig seconds at rest before zeroing the F/T sensor.")
-    close_jaws: bool = _doc(
+    settle: float = param(0.1, "Rig seconds at rest before zeroing the F/T sensor.")
+    close_jaws: bool = param(
         True, "Close the jaws before scanning: the finger pair is then a compact probe."
     )
 
@@ -184,12 +177,12 @@ class _ScanBehaviour(DrivesArm):
 class LinearScanParams(ScanSettings):
     """Parameters of :class:`LinearScanFT`."""
 
-    start_margin: float = _doc(0.04, "Start each line this far behind the rectangle (m).")
-    landing_backoff: float = _doc(
+    start_margin: float = param(0.04, "Start each line this far behind the rectangle (m).")
+    landing_backoff: float = param(
         0.08, "A line whose descent lands on something restarts this much further back (m)."
     )
-    max_backoffs: int = _doc(2, "How often one line may be restarted further back.")
-    end_margin: float = _doc(0.0, "Run each line this far past the rectangle's front (m).")
+    max_backoffs: int = param(2, "How often one line may be restarted further back.")
+    end_margin: float = param(0.0, "Run each line this far past the rectangle's front (m).")
 
 
 class LinearScanFT(_ScanBehaviour):
@@ -322,16 +315,16 @@ class LinearScanFT(_ScanBehaviour):
 class OrthogonalProbeParams(ScanSettings):
     """Parameters of :class:`OrthogonalProbe`."""
 
-    depth: float = _doc(
+    depth: float = param(
         0.04, "Run the orthogonal scan this far beyond the probe's front at p1 (m)."
     )
-    probe_half_depth: float = _doc(
+    probe_half_depth: float = param(
         0.03, "Half the probe's extent along the first scan (m): the closed finger pair's."
     )
-    side_clearance: float | None = _doc(
+    side_clearance: float | None = param(
         None, "Start this far to the side of p1 (m); default w (on the previous, free line)."
     )
-    backoff: float = _doc(0.02, "First back off from p1 against v1 (m) before rising.")
+    backoff: float = param(0.02, "First back off from p1 against v1 (m) before rising.")
 
 
 class OrthogonalProbe(_ScanBehaviour):
@@ -436,18 +429,18 @@ class OrthogonalProbe(_ScanBehaviour):
 class EstimateCenterParams:
     """Parameters of :class:`EstimateCenter`."""
 
-    min_angle_deg: float = _doc(10.0, "Rays closer to parallel than this give no centre (deg).")
-    grasp_drop: float = _doc(
+    min_angle_deg: float = param(10.0, "Rays closer to parallel than this give no centre (deg).")
+    grasp_drop: float = param(
         0.03, "Grasp this far below the pad's lowest point (m), to hold the object's body."
     )
-    min_clearance: float = _doc(0.03, "Never grasp lower than this above the table (m).")
-    max_grasp_height: float | None = _doc(
+    min_clearance: float = param(0.03, "Never grasp lower than this above the table (m).")
+    max_grasp_height: float | None = param(
         0.10,
         "Never grasp higher than this above the table (m; None: the pad's height only). A "
         "forearm pad meets a 20 cm block 2 cm below its top; the jaws closing there hold "
         "too little of it, lower they hold the body near its centre of mass.",
     )
-    min_past_p2: float | None = _doc(
+    min_past_p2: float | None = param(
         0.055,
         "The centre lies at least this far past p2 along v2 (m): the probe's front half-width "
         "(3 cm) plus the smallest object's half-width; a first contact on a scan line beside "
@@ -524,8 +517,10 @@ class EstimateCenter(BlindBehaviour):
 class WorkspaceAreaParams:
     """Parameters of :class:`WorkspaceArea`."""
 
-    min_z: float = _doc(0.14, "Height the probe works from (m): the scans run probe_drop below it.")
-    margin: float = _doc(0.0, "Grow (or, negative, shrink) the workspace rectangle by this (m).")
+    min_z: float = param(
+        0.14, "Height the probe works from (m): the scans run probe_drop below it."
+    )
+    margin: float = param(0.0, "Grow (or, negative, shrink) the workspace rectangle by this (m).")
 
 
 class WorkspaceArea(BlindBehaviour):

@@ -8,7 +8,7 @@ FAILURE with a reason.
 """
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
@@ -22,24 +22,14 @@ from behaviours.legs import (
     LegOutcome,
     LegRole,
     LegRunner,
-    action_leg,
-    gripper_idle,
 )
-from bt_blind.behaviour import BlindBehaviour, Port, Status
+from bt_blind.behaviour import BlindBehaviour, Port, Status, param
 from bt_blind.events import EventKind
 from hardware.interfaces import Pose
 
 __all__ = [
-    "TRANSIT_SPEED",
-    "TRANSIT_ACCEL",
     "DrivesArm",
     "MovingBehaviour",
-    "Leg",
-    "LegOutcome",
-    "LegRole",
-    "action_leg",
-    "LegRunner",
-    "gripper_idle",
     "MoveHome",
     "MoveTo",
     "MoveRelative",
@@ -50,10 +40,6 @@ __all__ = [
     "BEHAVIOURS",
     "orientation_quat",
 ]
-
-
-def _doc(default: Any, doc: str) -> Any:
-    return field(default=default, metadata={"doc": doc})
 
 
 def orientation_quat(name: str, yaw_deg: float = 0.0) -> np.ndarray:
@@ -208,8 +194,8 @@ class MovingBehaviour(DrivesArm):
 class MoveHomeParams:
     """Parameters of :class:`MoveHome`."""
 
-    speed: float = _doc(1.0, "Joint speed (rad/s); the UR10e allows 2.09 on the base.")
-    accel: float = _doc(1.5, "Joint acceleration (rad/s^2).")
+    speed: float = param(1.0, "Joint speed (rad/s); the UR10e allows 2.09 on the base.")
+    accel: float = param(1.5, "Joint acceleration (rad/s^2).")
 
 
 class MoveHome(MovingBehaviour):
@@ -232,15 +218,15 @@ class MoveHome(MovingBehaviour):
 class MoveToParams:
     """Parameters of :class:`MoveTo`."""
 
-    x: float = _doc(0.0, "Target TCP x (m, lateral).")
-    y: float = _doc(0.6, "Target TCP y (m, away from the base).")
-    z: float = _doc(0.5, "Target TCP z (m).")
-    orientation: Literal["down", "forward", "lateral", "keep"] = _doc(
+    x: float = param(0.0, "Target TCP x (m, lateral).")
+    y: float = param(0.6, "Target TCP y (m, away from the base).")
+    z: float = param(0.5, "Target TCP z (m).")
+    orientation: Literal["down", "forward", "lateral", "keep"] = param(
         "keep", "Tool orientation: down (probe), forward (+y), lateral, or keep the current one."
     )
-    yaw_deg: float = _doc(0.0, "Rotation of the orientation about the vertical (deg).")
-    speed: float = _doc(TRANSIT_SPEED, "TCP speed (m/s).")
-    accel: float = _doc(TRANSIT_ACCEL, "TCP acceleration (m/s^2).")
+    yaw_deg: float = param(0.0, "Rotation of the orientation about the vertical (deg).")
+    speed: float = param(TRANSIT_SPEED, "TCP speed (m/s).")
+    accel: float = param(TRANSIT_ACCEL, "TCP acceleration (m/s^2).")
 
 
 class MoveTo(MovingBehaviour):
@@ -265,11 +251,11 @@ class MoveTo(MovingBehaviour):
 class MoveRelativeParams:
     """Parameters of :class:`MoveRelative`."""
 
-    dx: float = _doc(0.0, "Offset along x (m).")
-    dy: float = _doc(0.0, "Offset along y (m).")
-    dz: float = _doc(0.1, "Offset along z (m); positive lifts.")
-    speed: float = _doc(TRANSIT_SPEED, "TCP speed (m/s).")
-    accel: float = _doc(TRANSIT_ACCEL, "TCP acceleration (m/s^2).")
+    dx: float = param(0.0, "Offset along x (m).")
+    dy: float = param(0.0, "Offset along y (m).")
+    dz: float = param(0.1, "Offset along z (m); positive lifts.")
+    speed: float = param(TRANSIT_SPEED, "TCP speed (m/s).")
+    accel: float = param(TRANSIT_ACCEL, "TCP acceleration (m/s^2).")
 
 
 class MoveRelative(MovingBehaviour):
@@ -291,9 +277,9 @@ class MoveRelative(MovingBehaviour):
 class RetreatParams:
     """Parameters of :class:`Retreat`."""
 
-    lift: float = _doc(0.08, "First rise straight up by this much (m), where the arm can.")
-    speed: float = _doc(1.0, "Joint speed of the return (rad/s).")
-    accel: float = _doc(1.5, "Joint acceleration (rad/s^2).")
+    lift: float = param(0.08, "First rise straight up by this much (m), where the arm can.")
+    speed: float = param(1.0, "Joint speed of the return (rad/s).")
+    accel: float = param(1.5, "Joint acceleration (rad/s^2).")
 
 
 class Retreat(MovingBehaviour):
@@ -334,9 +320,9 @@ class Retreat(MovingBehaviour):
 class OpenGripperParams:
     """Parameters of :class:`OpenGripper`."""
 
-    width: float | None = _doc(None, "Opening (m); default the gripper's max_width.")
-    force: float = _doc(40.0, "Force limit (N).")
-    timeout: float = _doc(5.0, "Rig seconds to wait for the jaws before failing.")
+    width: float | None = param(None, "Opening (m); default the gripper's max_width.")
+    force: float = param(40.0, "Force limit (N).")
+    timeout: float = param(5.0, "Rig seconds to wait for the jaws before failing.")
 
 
 class OpenGripper(BlindBehaviour):
@@ -369,9 +355,9 @@ class OpenGripper(BlindBehaviour):
 class CloseGripperParams:
     """Parameters of :class:`CloseGripper`."""
 
-    force: float = _doc(60.0, "Grip force (N); the RG6 allows up to 120.")
-    min_width: float = _doc(0.01, "Below this width the jaws are empty (m).")
-    timeout: float = _doc(5.0, "Rig seconds to wait for the jaws before failing.")
+    force: float = param(60.0, "Grip force (N); the RG6 allows up to 120.")
+    min_width: float = param(0.01, "Below this width the jaws are empty (m).")
+    timeout: float = param(5.0, "Rig seconds to wait for the jaws before failing.")
 
 
 class CloseGripper(BlindBehaviour):
@@ -404,7 +390,7 @@ class CloseGripper(BlindBehaviour):
 class ZeroForceTorqueParams:
     """Parameters of :class:`ZeroForceTorque`."""
 
-    settle: float = _doc(0.2, "Rig seconds to wait at rest before taking the bias.")
+    settle: float = param(0.2, "Rig seconds to wait at rest before taking the bias.")
 
 
 class ZeroForceTorque(BlindBehaviour):

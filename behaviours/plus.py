@@ -26,46 +26,20 @@ own limits). The behaviours here, used by ``trees/clear_table_plus.yaml``
 
 The behaviours live in :mod:`behaviours.run_memory`, :mod:`behaviours.probe_shape`
 and :mod:`behaviours.ranked_grasp`; this module is the entry point that registers
-them. The memory is one blackboard value (``plus_memory``, a :class:`PlusMemory`)
-shared by these behaviours; it is created fresh for each run.
+them (and nothing else: import a behaviour from its own module). The memory is one
+blackboard value (``plus_memory``, a :class:`~behaviours.run_memory.PlusMemory`) shared
+by these behaviours; it is created fresh for each run.
 """
 
 from __future__ import annotations
 
 from behaviours.grasp_checks import BEHAVIOURS as _GRASP_CHECKS
-from behaviours.grasp_plan import GraspSession
-from behaviours.probe_plan import ProbeKind, ProbeSession
 from behaviours.probe_shape import BEHAVIOURS as _PROBE_STEPS
 from behaviours.ranked_grasp import BEHAVIOURS as _GRASP_STEPS
 from behaviours.recovery import SetDownHeld
-from behaviours.run_memory import (
-    MEMORY_PORT,
-    DescendRecorded,
-    DescendRecordedParams,
-    PlusMemory,
-    RecordOutcome,
-    RecordOutcomeParams,
-    memory_of,
-    shape_from_json,
-    wrist_up,
-)
+from behaviours.run_memory import DescendRecorded, RecordOutcome
 
-__all__ = [
-    "PlusMemory",
-    "MEMORY_PORT",
-    "memory_of",
-    "shape_from_json",
-    "wrist_up",
-    "DescendRecordedParams",
-    "DescendRecorded",
-    "ProbeKind",
-    "ProbeSession",
-    "GraspSession",
-    "RecordOutcomeParams",
-    "RecordOutcome",
-    "SetDownHeld",
-    "BEHAVIOURS",
-]
+__all__ = ["BEHAVIOURS"]
 
 BEHAVIOURS = [
     DescendRecorded,

@@ -22,6 +22,7 @@ import math
 from collections import deque
 from dataclasses import dataclass, replace
 from functools import partial
+from typing import Literal
 
 import numpy as np
 
@@ -29,20 +30,11 @@ from behaviours import geometry as geo
 from behaviours import probe_plan as pp
 from behaviours import shape_fit as sf
 from behaviours.force_watch import PushCusum, RestNoise, ScanTare, paced_speed, rest_count
-from behaviours.motion import (
-    TRANSIT_ACCEL,
-    DrivesArm,
-    Leg,
-    LegOutcome,
-    LegRole,
-    LegRunner,
-    MovingBehaviour,
-    _doc,
-    action_leg,
-)
+from behaviours.legs import TRANSIT_ACCEL, Leg, LegOutcome, LegRole, LegRunner, action_leg
+from behaviours.motion import DrivesArm, MovingBehaviour
 from behaviours.probe_plan import ProbeKind
 from behaviours.run_memory import MEMORY_PORT, memory_of
-from bt_blind.behaviour import BlindBehaviour, Pending, Port, Status
+from bt_blind.behaviour import BlindBehaviour, Pending, Port, Status, param
 from bt_blind.events import EventKind
 from hardware.interfaces import Footprint, Pose
 
@@ -62,6 +54,13 @@ __all__ = [
 ]
 
 #: The session the probe steps share (a ProbeSession, made by PlanSearchLines).
+#: How far a search start the arm cannot reach is pulled in along its line, at most, and
+#: in which steps (m): a little nearer still starts behind the object's far side.
+START_PULL_MAX, START_PULL_STEP = 0.12, 0.02
+
+#: How many times a probe that landed on its object is started again further out.
+LANDED_RETRIES = 2
+
 SESSION_PORT = Port(
     "ProbeSession",
     "The localization's probe session (lines and records); read-write for the steps that "
@@ -81,36 +80,36 @@ def _session(b: BlindBehaviour) -> pp.ProbeSession | None:
 class PlanSearchLinesParams:
     """Parameters of :class:`PlanSearchLines`."""
 
-    probe_height: float = _doc(
+    probe_height: float = param(
         0.05, "Probe this high above the table (m): low, so a touch cannot tip the object."
     )
-    transit_above: float = _doc(
+    transit_above: float = param(
         0.15, "Move between probes this far above the pad's lowest point at contact (m)."
     )
-    transit_floor: float = _doc(
+    transit_floor: float = param(
         0.32,
         "Move between probes at least this high (m): the pad's lowest point says little about "
         "a neighbour's height, and the tallest object (the windex) stands 27 cm.",
     )
-    line_spacing: float | None = _doc(
+    line_spacing: float | None = param(
         None, "Spacing of the search lines (m); default probe width + min_object (no gap)."
     )
-    min_object: float = _doc(0.045, "Narrowest object side that must not slip between lines (m).")
-    start_margin: float = _doc(0.14, "Start search lines this far outside the footprint (m).")
-    half_width: float = _doc(
+    min_object: float = param(0.045, "Narrowest object side that must not slip between lines (m).")
+    start_margin: float = param(0.14, "Start search lines this far outside the footprint (m).")
+    half_width: float = param(
         0.03, "Half the probe's width across the move (m): one finger's face (6 cm)."
     )
-    half_depth: float = _doc(
+    half_depth: float = param(
         0.105,
         "How far the probe's front leads the TCP (m): the leading finger's outer face with the "
         "jaws open along the move (7.5 cm + 3 cm finger).",
     )
-    body_half_width: float = _doc(
+    body_half_width: float = param(
         0.035,
         "The gripper body as a second probe part (m, across the move; 0: none): it meets "
         "objects taller than about 13 cm beside the finger's band.",
     )
-    body_half_depth: float = _doc(0.055, "How far the gripper body leads the TCP (m).")
+    body_half_depth: float = param(0.055, "How far the gripper body leads the TCP (m).")
 
 
 class PlanSearchLines(BlindBehaviour):
@@ -169,67 +168,67 @@ class PlanSearchLines(BlindBehaviour):
 class LeaveProbedObjectParams:
     """Parameters of :class:`LeaveProbedObject` (and the moves of :class:`ProbeLine`)."""
 
-    backoff: float = _doc(0.03, "After a contact, back off this far before rising (m).")
-    scan_speed: float = _doc(0.08, "Guarded scan speed (m/s), the paper's; the back off's too.")
-    scan_accel: float = _doc(0.5, "Scan acceleration (m/s^2).")
-    transit_speed: float = _doc(0.4, "Speed of the moves between probes (m/s).")
+    backoff: float = param(0.03, "After a contact, back off this far before rising (m).")
+    scan_speed: float = param(0.08, "Guarded scan speed (m/s), the paper's; the back off's too.")
+    scan_accel: float = param(0.5, "Scan acceleration (m/s^2).")
+    transit_speed: float = param(0.4, "Speed of the moves between probes (m/s).")
 
 
 @dataclass(frozen=True)
 class ProbeLineParams(LeaveProbedObjectParams):
     """Parameters of :class:`ProbeLine`."""
 
-    descend_speed: float = _doc(0.2, "Speed of the descent to the probe height (m/s).")
-    force_threshold: float = _doc(
+    descend_speed: float = param(0.2, "Speed of the descent to the probe height (m/s).")
+    force_threshold: float = param(
         3.0, "Lateral force (N) that counts as a contact (the floor of the measured thresholds)."
     )
-    debounce: int = _doc(
+    debounce: int = param(
         3, "Ticks in a row above force_threshold that make a contact (rest_samples 0 only)."
     )
-    rest_samples: int = _doc(
+    rest_samples: int = param(
         12,
         "Ticks of F/T readings at rest after zeroing: their mean is tared off and their spread "
         "sets the scan's thresholds (0: the fixed force_threshold and debounce).",
     )
-    push_drift: float = _doc(
+    push_drift: float = param(
         2.0,
         "CUSUM drift (N): half the smallest steady push to detect (a light object sliding "
         "away resists with its sliding friction, about 4 N).",
     )
-    push_sigmas: float = _doc(8.0, "The CUSUM's alarm level, in rest standard deviations.")
-    guard_sigmas: float = _doc(
+    push_sigmas: float = param(8.0, "The CUSUM's alarm level, in rest standard deviations.")
+    guard_sigmas: float = param(
         6.0, "Transit and descent guards: at least this many rest standard deviations of force."
     )
-    spike_sigmas: float = _doc(
+    spike_sigmas: float = param(
         5.0, "One reading's lateral force above this many rest standard deviations is a contact."
     )
-    slow_noise: float = _doc(
+    slow_noise: float = param(
         1.5,
         "Above this measured F/T noise (N, rest standard deviation) the scan slows in "
         "proportion, down to min_scan_speed: the CUSUM's alarm level grows with the noise, "
         "and so would the distance an object is pushed before it alarms (0: never).",
     )
-    min_scan_speed: float = _doc(0.02, "The slowest scan the noise may ask for (m/s).")
-    max_rest_samples: int = _doc(
+    min_scan_speed: float = param(0.02, "The slowest scan the noise may ask for (m/s).")
+    max_rest_samples: int = param(
         120,
         "Above slow_noise, up to this many rest readings, so that the tare's error stays what "
         "it is at slow_noise (rest_samples * (noise / slow_noise)^2; rest_samples: never more).",
     )
-    scan_tare_lag: int = _doc(
+    scan_tare_lag: int = param(
         50,
         "The scan's readings join the rest readings in its tare once they are this many "
         "ticks old (force_watch.ScanTare; 0: the rest readings alone).",
     )
-    landing_threshold: float = _doc(6.0, "Force (N) that aborts a descent to the probe height.")
-    transit_guard: float = _doc(12.0, "Force (N) that stops a transit move (it met something).")
-    settle: float = _doc(0.1, "Rig seconds at rest before zeroing the F/T sensor.")
-    side_cos: float = _doc(
+    landing_threshold: float = param(6.0, "Force (N) that aborts a descent to the probe height.")
+    transit_guard: float = param(12.0, "Force (N) that stops a transit move (it met something).")
+    settle: float = param(0.1, "Rig seconds at rest before zeroing the F/T sensor.")
+    side_cos: float = param(
         0.5, "A contact force closer to the move's normal than this (cosine) is a side graze."
     )
-    stop_on_contact: bool = _doc(
+    stop_on_contact: bool = param(
         False, "A contact ends the round: the lines left in the queue are dropped (the search)."
     )
-    plan_tolerance: float = _doc(
+    plan_tolerance: float = param(
         0.01,
         "A line whose moves to its start the envelope ended further than this (m) from the "
         "start or the probe height is not scanned.",
@@ -295,7 +294,7 @@ class ProbeLine(DrivesArm):
         d = geo.unit(line.end - line.start)
         q = tuple(float(v) for v in geo.probe_down_quat(d))
         top = max(s.transit_z, float(arm.tcp_pose().xyz[2]))  # as _legs moves
-        for pull in np.arange(0.0, 0.1201, 0.02):
+        for pull in np.arange(0.0, START_PULL_MAX + 1e-4, START_PULL_STEP):
             t = line.start + d * pull
             if arm.reachable(Pose((t[0], t[1], top), q)) and arm.reachable(
                 Pose((t[0], t[1], s.probe_z), q)
@@ -560,7 +559,7 @@ class ProbeLine(DrivesArm):
             # Resting on what it landed on: the next move rises straight up; a back off
             # along the last contact's line would drag that object (and tip it).
             s.last = None
-            if line.tries < 2:
+            if line.tries < LANDED_RETRIES:
                 # Landed on the object: start this probe further out (a search line
                 # by more: the object may reach past the footprint's far side).
                 d = geo.unit(line.end - line.start)
@@ -586,10 +585,12 @@ class ProbeLine(DrivesArm):
 class PlanProbeRoundParams:
     """Parameters of :class:`PlanProbeRound`."""
 
-    round: int = _doc(1, "Which round (1: from the first contact, 2: diagonals, 3: a poor fit).")
-    standoff: float = _doc(0.22, "Converging probes start this far from the estimate (m).")
-    overrun: float = _doc(0.07, "Converging probes may run this far past the estimate (m).")
-    refine_rms: float = _doc(
+    round: Literal[1, 2, 3] = param(
+        1, "Which round (1: from the first contact, 2: diagonals, 3: a poor fit)."
+    )
+    standoff: float = param(0.22, "Converging probes start this far from the estimate (m).")
+    overrun: float = param(0.07, "Converging probes may run this far past the estimate (m).")
+    refine_rms: float = param(
         0.006, "Round 3 runs only for a fit with a larger RMS residual than this (m)."
     )
 
@@ -615,9 +616,7 @@ class PlanProbeRound(BlindBehaviour):
         s = _session(self)
         if s is None:
             return self.fail("no probe session (PlanSearchLines runs first)")
-        if p.round not in pp.ROUNDS:
-            return self.fail(f"round must be 1, 2 or 3, not {p.round}")
-        kind = pp.ROUNDS[p.round]
+        kind = pp.ROUNDS[p.round]  # 1, 2 or 3: the tree's loader checked it
         if s.first is None:
             extra = f" ({'; '.join(s.notes)})" if s.notes else ""
             return self.fail(f"no F/T contact on the search lines{extra}")
@@ -712,22 +711,22 @@ class LeaveProbedObject(MovingBehaviour):
 class FitOutlineParams:
     """Parameters of :class:`FitOutline`."""
 
-    grasp_height: float = _doc(0.065, "Grasp height above the table (m).")
-    max_rms: float = _doc(0.02, "A fit with a larger RMS residual (m) is reported as doubtful.")
-    refine_rms: float = _doc(
+    grasp_height: float = param(0.065, "Grasp height above the table (m).")
+    max_rms: float = param(0.02, "A fit with a larger RMS residual (m) is reported as doubtful.")
+    refine_rms: float = param(
         0.006, "A fit with a larger RMS residual (m) gets its worst contacts dropped."
     )
-    min_width: float = _doc(
+    min_width: float = param(
         0.03, "A fitted outline narrower than this (m) is refused: the localization fails."
     )
-    max_length: float = _doc(
+    max_length: float = param(
         0.2, "An outline longer than this (m) is taken for two objects: contacts are trimmed."
     )
-    max_dropped: int = _doc(4, "Drop at most this many unexplained contacts (clutter).")
-    cluster_radius: float = _doc(
+    max_dropped: int = param(4, "Drop at most this many unexplained contacts (clutter).")
+    cluster_radius: float = param(
         0.14, "Contacts this close to the first one belong to its object (m; a long fit)."
     )
-    max_outline: float = _doc(
+    max_outline: float = param(
         0.30,
         "An outline still longer than this after trimming (m) is refused: no object of the "
         "set is (the windex lying on its side is 27 cm long).",

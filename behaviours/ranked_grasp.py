@@ -21,19 +21,18 @@ import numpy as np
 
 from behaviours import geometry as geo
 from behaviours import grasp_plan as gp
-from behaviours.legs import zeroed_at_rest
-from behaviours.motion import (
+from behaviours.legs import (
     TRANSIT_ACCEL,
-    DrivesArm,
     Leg,
     LegOutcome,
     LegRole,
     LegRunner,
-    _doc,
     action_leg,
+    zeroed_at_rest,
 )
+from behaviours.motion import DrivesArm
 from behaviours.run_memory import MEMORY_PORT, memory_of, wrist_up
-from bt_blind.behaviour import BlindBehaviour, Port, Status
+from bt_blind.behaviour import BlindBehaviour, Port, Status, param
 from bt_blind.events import EventKind
 from hardware.interfaces import Pose, rotation_matrix
 
@@ -87,9 +86,9 @@ def no_session(b: BlindBehaviour) -> Status:
 class NextGraspParams:
     """Parameters of :class:`NextGrasp`."""
 
-    max_attempts: int = _doc(6, "Close the jaws at most this many times.")
-    clearance: float = _doc(0.30, "Move between attempts at this TCP height (m), above objects.")
-    top_z: float = _doc(0.025, "TCP (fingertip) height of a grasp from above (m).")
+    max_attempts: int = param(6, "Close the jaws at most this many times.")
+    clearance: float = param(0.30, "Move between attempts at this TCP height (m), above objects.")
+    top_z: float = param(0.025, "TCP (fingertip) height of a grasp from above (m).")
 
 
 class NextGrasp(DrivesArm):
@@ -199,17 +198,17 @@ class NextGrasp(DrivesArm):
 class GraspMoveParams:
     """Speeds of the grasp's moves (the base of the moving steps' parameters)."""
 
-    transit_speed: float = _doc(0.4, "Speed of the moves between attempts (m/s).")
-    accel: float = _doc(TRANSIT_ACCEL, "Acceleration (m/s^2).")
+    transit_speed: float = param(0.4, "Speed of the moves between attempts (m/s).")
+    accel: float = param(TRANSIT_ACCEL, "Acceleration (m/s^2).")
 
 
 @dataclass(frozen=True)
 class MoveOverGraspParams(GraspMoveParams):
     """Parameters of :class:`MoveOverGrasp`."""
 
-    home_speed: float = _doc(1.2, "Joint speed of the move to the tool-down home (rad/s).")
-    home_accel: float = _doc(1.5, "Joint acceleration of that move (rad/s^2).")
-    unwind_speed: float = _doc(
+    home_speed: float = param(1.2, "Joint speed of the move to the tool-down home (rad/s).")
+    home_accel: float = param(1.5, "Joint acceleration of that move (rad/s^2).")
+    unwind_speed: float = param(
         2.5, "Joint speed of wrist 3's full turn back towards its home angle (rad/s)."
     )
 
@@ -396,22 +395,22 @@ class MoveOverGrasp(_AttemptStep):
 class CloseOnObjectParams(GraspMoveParams):
     """Parameters of :class:`CloseOnObject`."""
 
-    approach_speed: float = _doc(0.08, "Final approach speed (m/s).")
-    force: float = _doc(60.0, "Grip force (N).")
-    top_force: float = _doc(
+    approach_speed: float = param(0.08, "Final approach speed (m/s).")
+    force: float = param(60.0, "Grip force (N).")
+    top_force: float = param(
         15.0,
         "A grasp from above stops its descents where the wrist force, less its mean at "
         "rest, exceeds this (N).",
     )
-    rest_samples: int = _doc(
+    rest_samples: int = param(
         12,
         "A grasp from above reads the F/T at rest this many ticks before its descents; "
         "their mean is tared off and their spread raises the guard (0: top_force alone).",
     )
-    guard_sigmas: float = _doc(
+    guard_sigmas: float = param(
         6.0, "The guard of a grasp from above is at least this many rest spreads (N/N)."
     )
-    top_descent_speed: float = _doc(
+    top_descent_speed: float = param(
         0.04,
         "A grasp from above descends to its pre-grasp at this speed (m/s), guarded: at "
         "0.08 m/s the palm landing on a standing bottle's top passed the safety layer's 100 N "
@@ -499,7 +498,7 @@ class CloseOnObject(_AttemptStep):
 class LiftObjectParams(GraspMoveParams):
     """Parameters of :class:`LiftObject`."""
 
-    lift: float = _doc(0.08, "Lift after closing, to confirm the object comes along (m).")
+    lift: float = param(0.08, "Lift after closing, to confirm the object comes along (m).")
 
 
 class LiftObject(_AttemptStep):
@@ -521,7 +520,7 @@ class LiftObject(_AttemptStep):
 class BackOutParams(GraspMoveParams):
     """Parameters of :class:`BackOut`."""
 
-    force: float = _doc(60.0, "Force of the jaws' opening (N).")
+    force: float = param(60.0, "Force of the jaws' opening (N).")
 
 
 class BackOut(_AttemptStep):

@@ -21,9 +21,9 @@ from dataclasses import dataclass
 from enum import Enum
 
 from behaviours.drop_in_bin import release_leg
-from behaviours.legs import zeroed_at_rest
-from behaviours.motion import Leg, MovingBehaviour, _doc
-from bt_blind.behaviour import Port, Status
+from behaviours.legs import Leg, zeroed_at_rest
+from behaviours.motion import MovingBehaviour
+from bt_blind.behaviour import Port, Status, param
 from bt_blind.events import EventKind
 from hardware.interfaces import rotation_matrix
 
@@ -42,46 +42,46 @@ class _Stage(Enum):
 class SetDownHeldParams:
     """Parameters of :class:`SetDownHeld`."""
 
-    above: float = _doc(
+    above: float = param(
         0.005,
         "Lower to this far above the grasp's own height (m): where the object stood "
         "when the jaws closed on it.",
     )
-    min_width: float = _doc(
+    min_width: float = param(
         0.01, "Jaws closed to less than this (m) hold nothing (the object slipped out)."
     )
-    width_margin: float = _doc(
+    width_margin: float = param(
         0.005,
         "Jaws open wider than the grasp's closed width (``grasp_width``) by more than this "
         "(m) no longer hold what that grasp took.",
     )
-    contact_band: float = _doc(
+    contact_band: float = param(
         0.06,
         "The table can meet the held object only this far (m) above the grasp's height (it "
         "slips down in the jaws, not up). Down to there the lowering stops only on a hard "
         "push up (``high_push``): a change of force up there is a load coming off the object. "
         "There the F/T is read at rest again, and the last part is guarded finely.",
     )
-    high_push: float = _doc(
+    high_push: float = param(
         40.0,
         "Above the contact band, an upward wrist force this large (N, as read) stops the "
         "lowering: a load coming off (the forearm's push down) only brings it up to zero.",
     )
-    speed: float = _doc(0.05, "Speed of the lowering and the withdrawal (m/s).")
-    accel: float = _doc(0.5, "Their acceleration (m/s^2).")
-    settle_before: float = _doc(0.1, "Rig seconds at rest before the F/T readings.")
-    rest_samples: int = _doc(
+    speed: float = param(0.05, "Speed of the lowering and the withdrawal (m/s).")
+    accel: float = param(0.5, "Their acceleration (m/s^2).")
+    settle_before: float = param(0.1, "Rig seconds at rest before the F/T readings.")
+    rest_samples: int = param(
         12,
         "F/T readings at rest before the lowering (the sensor is not zeroed): its guard's "
         "tare and noise.",
     )
-    touch_force: float = _doc(
+    touch_force: float = param(
         8.0, "The table pushing back on the held object (N): the lowering stops there."
     )
-    touch_sigmas: float = _doc(6.0, "...and at least this many rest standard deviations.")
-    open_force: float = _doc(40.0, "Force of the jaws' opening (N).")
-    settle: float = _doc(0.3, "Rig seconds to wait once the jaws stop.")
-    withdraw: float = _doc(
+    touch_sigmas: float = param(6.0, "...and at least this many rest standard deviations.")
+    open_force: float = param(40.0, "Force of the jaws' opening (N).")
+    settle: float = param(0.3, "Rig seconds to wait once the jaws stop.")
+    withdraw: float = param(
         0.12,
         "Then pull the tool back along its own axis by this much (m), out from around the "
         "object (as DropInBin's back off: the object's centre sits 4 cm inside the jaws).",

@@ -24,11 +24,8 @@ import numpy as np
 from behaviours import geometry as geo
 from behaviours import shape_fit as sf
 from behaviours.free_space import FreeSpace
-from behaviours.motion import (
-    _doc,
-)
 from behaviours.sweep import DescendParams, DescendUntilSkinContact
-from bt_blind.behaviour import BlindBehaviour, Port, Status
+from bt_blind.behaviour import BlindBehaviour, Port, Status, param
 from bt_blind.events import EventKind
 from hardware.interfaces import Footprint
 
@@ -108,10 +105,10 @@ MEMORY_PORT = Port("any", "The run's memory (PlusMemory: free space, contacts, o
 class DescendRecordedParams(DescendParams):
     """Parameters of :class:`DescendRecorded`: those of DescendUntilSkinContact, and more."""
 
-    max_failures: int = _doc(
+    max_failures: int = param(
         2, "A contact on a place where this many attempts failed is skipped (FAILURE)."
     )
-    max_per_position: int = _doc(4, "Objects handled at most per sweep position.")
+    max_per_position: int = param(4, "Objects handled at most per sweep position.")
 
 
 class DescendRecorded(DescendUntilSkinContact):
@@ -179,7 +176,7 @@ class DescendRecorded(DescendUntilSkinContact):
 class RecordOutcomeParams:
     """Parameters of :class:`RecordOutcome`."""
 
-    outcome: str = _doc("binned", "binned (the object went to the basket) or failed.")
+    outcome: str = param("binned", "binned (the object went to the basket) or failed.")
 
 
 class RecordOutcome(BlindBehaviour):

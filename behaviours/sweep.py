@@ -14,13 +14,9 @@ from typing import Any, Literal
 import numpy as np
 
 from behaviours import geometry as geo
-from behaviours.motion import (
-    Leg,
-    LegRunner,
-    MovingBehaviour,
-    _doc,
-)
-from bt_blind.behaviour import BlindBehaviour, Port, Status
+from behaviours.legs import Leg
+from behaviours.motion import MovingBehaviour
+from bt_blind.behaviour import BlindBehaviour, Port, Status, param
 from bt_blind.events import EventKind
 from hardware.interfaces import Footprint
 
@@ -122,21 +118,21 @@ def derive_pan_step(
 class SweepStepParams:
     """Parameters of :class:`SweepStep`."""
 
-    pan_min_deg: float = _doc(-48.0, "Rightmost pan of the stretched arm (deg, negative = right).")
-    pan_max_deg: float = _doc(48.0, "Leftmost pan (deg).")
-    step_deg: float | None = _doc(
+    pan_min_deg: float = param(-48.0, "Rightmost pan of the stretched arm (deg, negative = right).")
+    pan_max_deg: float = param(48.0, "Leftmost pan (deg).")
+    step_deg: float | None = param(
         None, "Pan step (deg); default derived from the pad footprints and object_size."
     )
-    tilt_deg: float = _doc(28.6, "Raised posture: upper arm this far above horizontal (deg).")
-    elbow_deg: float = _doc(5.7, "Elbow bend of the stretched arm (deg), off the singularity.")
-    object_size: float = _doc(
+    tilt_deg: float = param(28.6, "Raised posture: upper arm this far above horizontal (deg).")
+    elbow_deg: float = param(5.7, "Elbow bend of the stretched arm (deg), off the singularity.")
+    object_size: float = param(
         0.05, "Smallest object width (m) that must not fit between two sensed strips."
     )
-    direction: Literal["right_to_left", "left_to_right"] = _doc(
+    direction: Literal["right_to_left", "left_to_right"] = param(
         "right_to_left", "Sweep direction; the paper goes right (+x) to left."
     )
-    speed: float = _doc(1.0, "Joint speed of the step (rad/s; the UR10e allows 2.09 on the base).")
-    accel: float = _doc(1.5, "Joint acceleration (rad/s^2).")
+    speed: float = param(1.0, "Joint speed of the step (rad/s; the UR10e allows 2.09 on the base).")
+    accel: float = param(1.5, "Joint acceleration (rad/s^2).")
 
 
 class SweepStep(MovingBehaviour):
@@ -277,25 +273,25 @@ class SweepDone(BlindBehaviour):
 class DescendParams:
     """Parameters of :class:`DescendUntilSkinContact`."""
 
-    mode: Literal["tilt", "vertical"] = _doc(
+    mode: Literal["tilt", "vertical"] = param(
         "tilt",
         "tilt: lower the stretched arm about the shoulder (its underside approaches the "
         "table); vertical: move the TCP straight down.",
     )
-    speed: float = _doc(
+    speed: float = param(
         0.15,
         "Descent speed (m/s) of the arm's far end: slow enough that the pad stops before pushing.",
     )
-    accel: float = _doc(1.0, "Descent acceleration (m/s^2).")
-    fast_speed: float = _doc(
+    accel: float = param(1.0, "Descent acceleration (m/s^2).")
+    fast_speed: float = param(
         0.45, "tilt mode: speed (m/s) while every pad over the table is above slow_height."
     )
-    slow_height: float = _doc(
+    slow_height: float = param(
         0.32, "tilt mode: slow down to speed once a pad over the table is this low (m above it)."
     )
-    min_tilt_deg: float = _doc(-5.0, "tilt mode: never lower the upper arm below this (deg).")
-    margin: float = _doc(0.05, "Inflation of the contacting pad's footprint on every side (m).")
-    safety_height: float | None = _doc(
+    min_tilt_deg: float = param(-5.0, "tilt mode: never lower the upper arm below this (deg).")
+    margin: float = param(0.05, "Inflation of the contacting pad's footprint on every side (m).")
+    safety_height: float | None = param(
         None, "Stop this high above the table (m); default the workspace's safety clearance (0.10)."
     )
 
@@ -461,4 +457,3 @@ class DescendUntilSkinContact(MovingBehaviour):
 
 
 BEHAVIOURS = [SweepStep, SweepDone, DescendUntilSkinContact]
-_ = LegRunner  # re-exported for users composing their own sweeps

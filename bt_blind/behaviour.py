@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import concurrent.futures
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from enum import Enum
 from typing import Any, ClassVar, TypeVar
 
@@ -45,9 +45,16 @@ from bt_blind.errors import SetupError
 from bt_blind.events import Event, EventKind, EventLog
 from bt_blind.rigview import RigView
 
-__all__ = ["Port", "NoParams", "BlindBehaviour", "Status", "Pending"]
+__all__ = ["Port", "NoParams", "BlindBehaviour", "Status", "Pending", "param"]
 
 T = TypeVar("T")
+
+
+def param(default: Any, doc: str) -> Any:
+    """A field of a behaviour's ``Params`` dataclass with its default and its doc (what
+    ``bt-blind behaviours``, the JSON Schema and the docs show for it)."""
+    return field(default=default, metadata={"doc": doc})
+
 
 _MISSING = object()
 

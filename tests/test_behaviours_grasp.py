@@ -9,7 +9,8 @@ from pipeline_fakes import Cyl, EventLog, FakeRig, bb, bb_set, run_behaviour
 from py_trees.common import Status
 
 from behaviours.basket import Placed, drop_spot
-from behaviours.grasp import DropInBin, DropInBinParams, TryGraspLattice, TryGraspLatticeParams
+from behaviours.drop_in_bin import DropInBin, DropInBinParams
+from behaviours.grasp import TryGraspLattice, TryGraspLatticeParams
 from behaviours.motion import orientation_quat
 from hardware.interfaces import Pose, rotation_matrix
 

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from envelope_fakes import DOWN, ENVELOPE, HOME, LATERAL, LIM, RecordingArm, at
 
-from behaviours.motion import Leg, LegOutcome, LegRunner
+from behaviours.legs import Leg, LegOutcome, LegRunner
 from bt_blind.cli import main
 from hardware.clock import SimClock
 from hardware.interfaces import Pose

@@ -15,7 +15,7 @@ import math
 import numpy as np
 import pytest
 
-from behaviours import plus
+from behaviours import run_memory
 from behaviours.geometry import Rect
 from behaviours.grasp_checks import RankGraspsParams
 from bt_blind.loader import load_tree
@@ -160,23 +160,23 @@ def test_empty_table_is_swept_without_contact_and_carves_free_space() -> None:
         rig.close()
     assert res.status == "SUCCESS", _describe(res)
     assert not [e for e in res.events if e.kind in ("skin_contact", "ft_contact")]
-    assert isinstance(mem, plus.PlusMemory)
+    assert isinstance(mem, run_memory.PlusMemory)
     assert mem.free.polygons and mem.free.contains((0.0, 0.6))
 
 
 def test_wrist_up_rule() -> None:
     # Measured in the simulator: q2 + q3 + q4 = 0 keeps wrist 1 above a lateral tool,
     # a sum of -pi puts it below (and a descent then meets the table).
-    assert plus.wrist_up([-1.28, -1.05, 2.13, -1.08, -2.85, 4.71])
-    assert not plus.wrist_up([-1.27, -0.88, 2.42, -4.69, -2.92, 1.57])
+    assert run_memory.wrist_up([-1.28, -1.05, 2.13, -1.08, -2.85, 4.71])
+    assert not run_memory.wrist_up([-1.27, -0.88, 2.42, -4.69, -2.92, 1.57])
 
 
 def test_memory_failures_near_and_shape_json_round_trip() -> None:
-    mem = plus.PlusMemory()
+    mem = run_memory.PlusMemory()
     mem.failed.append({"xy": (0.1, 0.6), "count": 2})
     assert mem.failures_near(Rect(0.0, 0.2, 0.5, 0.7)) is not None
     assert mem.failures_near(Rect(-0.4, -0.2, 0.5, 0.7)) is None
-    s = plus.shape_from_json(
+    s = run_memory.shape_from_json(
         {"kind": "rect", "center": [0.0, 0.6], "yaw_deg": 30.0, "length": 0.1, "width": 0.05}
     )
     assert s.kind == "rect" and s.yaw == pytest.approx(math.radians(30.0))
