@@ -25,7 +25,7 @@ def _default_workers() -> int:
 
 def register(subparsers: Any) -> None:
     """Add the ``experiment`` and ``report`` subcommands to an argparse subparsers object."""
-    from bt_blind.experiments.campaigns import CAMPAIGNS
+    from bt_blind.experiments.shipped import CAMPAIGNS
 
     p = subparsers.add_parser(
         "experiment",

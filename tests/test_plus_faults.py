@@ -6,8 +6,8 @@ import pytest
 
 from bt_blind.cli_experiment import _parse_faults
 from bt_blind.errors import UsageError
-from bt_blind.experiments.campaigns import get_campaign
 from bt_blind.experiments.runone import scene_for
+from bt_blind.experiments.shipped import get_campaign
 from hardware.sim.scene import DEFAULT_FAULTS
 
 

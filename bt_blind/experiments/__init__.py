@@ -8,9 +8,10 @@ output directory on a local process pool or a Dask cluster (:mod:`.executors`,
 report beside the paper's numbers, with plots (:mod:`.report`).
 """
 
-from bt_blind.experiments.campaigns import CAMPAIGNS, Campaign, Placement, RunSpec, get_campaign
+from bt_blind.experiments.campaigns import Campaign, Placement, RunSpec
 from bt_blind.experiments.driver import CampaignSummary, run_campaign
 from bt_blind.experiments.seeds import run_seed
+from bt_blind.experiments.shipped import CAMPAIGNS, get_campaign
 from bt_blind.experiments.store import ResultStore, read_results
 
 __all__ = [

@@ -47,6 +47,7 @@ import yaml
 from bt_blind.errors import UsageError
 from bt_blind.experiments.campaigns import (
     RUN_TIME_LIMIT_S,
+    SKIN_TREE,
     Campaign,
     Config,
     Placement,
@@ -227,8 +228,6 @@ class _Parser:
             node = top["tree"][1]
             return [self.tree_ref(node, None)]
         if "trees" not in top:
-            from bt_blind.experiments.campaigns import SKIN_TREE
-
             return [(SKIN_TREE, SKIN_TREE)]
         node = top["trees"][1]
         if not isinstance(node, yaml.SequenceNode) or not node.value:

@@ -21,10 +21,7 @@ Section "Experiments"; numbers in FACTS.md):
 
 from __future__ import annotations
 
-import os
-from collections.abc import Iterator, Mapping
 from dataclasses import asdict, dataclass, field
-from pathlib import Path
 from typing import Any
 
 from bt_blind.errors import UsageError
@@ -35,7 +32,6 @@ __all__ = [
     "Config",
     "RunSpec",
     "Campaign",
-    "CAMPAIGNS",
     "OBJECTS",
     "ROTATIONS",
     "GRID_X",
@@ -45,8 +41,6 @@ __all__ = [
     "BASELINE_TREE",
     "RUN_TIME_LIMIT_S",
     "BASELINE_TIME_LIMIT_S",
-    "get_campaign",
-    "shipped_campaigns",
 ]
 
 #: The five objects, in the order the report lists them.
@@ -242,60 +236,3 @@ class Campaign:
                 if limit is not None and len(specs) >= limit:
                     return specs
         return specs
-
-
-# --------------------------------------------------------------------------- shipped files
-
-
-def shipped_campaigns() -> dict[str, Path]:
-    """The campaign files shipped in the ``campaigns`` package, by campaign name (file stem)."""
-    import campaigns as pkg
-
-    root = Path(pkg.__file__).parent
-    return {p.stem: p for p in sorted(root.glob("*.yaml"))}
-
-
-class _Shipped(Mapping[str, "Campaign"]):
-    """The shipped campaigns by name, each file read on first use."""
-
-    def __init__(self) -> None:
-        self._loaded: dict[str, Campaign] = {}
-
-    def __getitem__(self, name: str) -> Campaign:
-        if name not in self._loaded:
-            path = shipped_campaigns()[name]
-            from bt_blind.experiments.campaignfile import load_campaign_file
-
-            self._loaded[name] = load_campaign_file(path)
-        return self._loaded[name]
-
-    def __iter__(self) -> Iterator[str]:
-        return iter(shipped_campaigns())
-
-    def __len__(self) -> int:
-        return len(shipped_campaigns())
-
-
-#: The paper's campaigns, read from the shipped files ``campaigns/*.yaml``.
-CAMPAIGNS: Mapping[str, Campaign] = _Shipped()
-
-
-def get_campaign(name: str) -> Campaign:
-    """A shipped campaign by name, or a campaign file's (a path ending ``.yaml``).
-
-    An unknown name is a UsageError naming the choices (with a did-you-mean).
-    """
-    if name.endswith((".yaml", ".yml")) or os.sep in name or "/" in name:
-        from bt_blind.experiments.campaignfile import load_campaign_file
-
-        return load_campaign_file(name)
-    try:
-        return CAMPAIGNS[name]
-    except KeyError:
-        import difflib
-
-        close = difflib.get_close_matches(name, list(CAMPAIGNS), n=1)
-        hint = f"; did you mean '{close[0]}'?" if close else ""
-        raise UsageError(
-            f"unknown campaign '{name}' (choose from {', '.join(CAMPAIGNS)}){hint}"
-        ) from None

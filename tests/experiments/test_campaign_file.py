@@ -17,9 +17,9 @@ from bt_blind.experiments.campaigns import (
     GRID_Y,
     OBJECTS,
     ROTATIONS,
-    shipped_campaigns,
 )
 from bt_blind.experiments.runone import scene_for
+from bt_blind.experiments.shipped import shipped_campaigns
 from bt_blind.status import exit_code_for
 from bt_blind.ticklog import read_log
 
