@@ -27,6 +27,7 @@ __all__ = [
     "pad_box_corners",
     "project_box",
     "project_boxes",
+    "box_corners_local",
     "footprint_from_matrix",
     "footprint_from_pose",
 ]
@@ -83,38 +84,44 @@ def project_box(
 _SIGNS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
 
 
+def box_corners_local(half: np.ndarray) -> np.ndarray:
+    """The eight corners (N, 8, 3) of boxes of half extents ``half`` (N, 3), in their own frames."""
+    return _SIGNS[None, :, :] * np.asarray(half, dtype=float)[:, None, :]
+
+
 def project_boxes(
-    T_pads: np.ndarray, half: np.ndarray
+    T_pads: np.ndarray, half: np.ndarray, local: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`project_box` for many pads at once: rectangles (N, 4, 2), lowest and highest z (N,).
 
     ``T_pads`` (N, 4, 4) are the pads' centre frames and ``half`` (N, 3) their half
     extents (length / 2, width / 2, thickness / 2). One numpy pass for every pad: the
     simulated skin's footprints, asked for every tick by the descent, cost one call.
+    ``local``: the boxes' corners, :func:`box_corners_local` of ``half``, where the caller
+    keeps them.
     """
     T = np.asarray(T_pads, dtype=float)
-    local = _SIGNS[None, :, :] * np.asarray(half, dtype=float)[:, None, :]  # (N, 8, 3)
+    if local is None:
+        local = box_corners_local(half)  # (N, 8, 3)
     corners = np.einsum("nij,nkj->nki", T[:, :3, :3], local) + T[:, None, :3, 3]
     u = T[:, :2, 0].copy()
     nu = np.hypot(u[:, 0], u[:, 1])
     flat = nu <= _VERTICAL_TOL
-    u[flat] = T[flat, :2, 1]
-    nu = np.hypot(u[:, 0], u[:, 1])
-    u = np.where((nu > _VERTICAL_TOL)[:, None], u / np.maximum(nu, 1e-300)[:, None], [1.0, 0.0])
+    if flat.any():  # the pad's x axis vertical: its y axis instead
+        u[flat] = T[flat, :2, 1]
+        nu = np.hypot(u[:, 0], u[:, 1])
+        u = np.where((nu > _VERTICAL_TOL)[:, None], u / np.maximum(nu, 1e-300)[:, None], [1.0, 0.0])
+    else:
+        u = u / nu[:, None]
     v = np.stack([-u[:, 1], u[:, 0]], axis=1)
     xy = corners[..., :2]
     a = np.einsum("nki,ni->nk", xy, u)
     b = np.einsum("nki,ni->nk", xy, v)
     a0, a1, b0, b1 = a.min(1), a.max(1), b.min(1), b.max(1)
-    rect = np.stack(
-        [
-            a0[:, None] * u + b0[:, None] * v,
-            a1[:, None] * u + b0[:, None] * v,
-            a1[:, None] * u + b1[:, None] * v,
-            a0[:, None] * u + b1[:, None] * v,
-        ],
-        axis=1,
-    )
+    # corners (a0, b0), (a1, b0), (a1, b1), (a0, b1) of the rectangle, each a * u + b * v
+    A = np.stack([a0, a1, a1, a0], axis=1)[..., None]
+    B = np.stack([b0, b0, b1, b1], axis=1)[..., None]
+    rect = A * u[:, None, :] + B * v[:, None, :]
     z = corners[..., 2]
     return rect, z.min(1), z.max(1)
 

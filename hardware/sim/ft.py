@@ -30,7 +30,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from hardware.ft_window import GUARD_WINDOW_S, boxcar_wrenches
+from hardware.ft_window import GUARD_WINDOW_S
 from hardware.interfaces import Wrench
 
 __all__ = ["SimForceTorque"]
@@ -185,17 +185,35 @@ class SimForceTorque:
             else:
                 sig = [s + a * (v - s) for s, v in zip(sig, x)]  # noqa: B905 - 6 long
             self._sig = sig
-            self._sig_live = max(abs(s) for s in sig) > 1e-9 or x is not None
+            self._sig_live = x is not None or max(abs(s) for s in sig) > 1e-9
         # the guard's reading, made at once: the offset it uses changes only at a zero,
-        # which drops the readings before it (the same numbers as made when asked)
-        v = [s + b - o for s, b, o in zip(self._sig, self._bias, self._offset)]  # noqa: B905
-        v = [a + z for a, z in zip(v, self._noise(self._index))]  # noqa: B905 - 6 long
+        # which drops the readings before it (the same numbers as made when asked);
+        # (signal + bias - offset) + noise, in that order
+        i = self._index
+        blocks = self._blocks
+        b = i // _BLOCK
+        block = blocks[b] if b < len(blocks) else None
+        z = block[i % _BLOCK] if block is not None else self._noise(i)
+        v = [s + b_ - o + n for s, b_, o, n in zip(self._sig, self._bias, self._offset, z)]  # noqa: B905
         recent = self._recent
         recent.append(v)
         if len(recent) > self._box:
             del recent[0]
+        # the boxcar mean of the last readings (hardware.ft_window's), added from 0.0 left
+        # to right as sum() does on Python 3.11, spelled out for the usual lengths
+        k = len(recent)
+        if k == 1:
+            m = v
+        elif k == 3:
+            r0, r1, r2 = recent
+            m = [(0.0 + x + y + w) / 3 for x, y, w in zip(r0, r1, r2)]  # noqa: B905 - 6 long
+        elif k == 2:
+            r0, r1 = recent
+            m = [(0.0 + x + y) / 2 for x, y in zip(r0, r1)]  # noqa: B905 - 6 long
+        else:
+            m = [sum(axis) / k for axis in zip(*recent)]  # noqa: B905
         hist = self._hist
-        hist.extend(boxcar_wrenches(recent, len(recent) - 1, self._box))
+        hist.append(Wrench((m[0], m[1], m[2]), (m[3], m[4], m[5])))
         if len(hist) > _TRIM:
             del hist[: len(hist) - _KEEP]
             self._mark = max(self._mark - (_TRIM + 1 - _KEEP), 0)
@@ -212,13 +230,16 @@ class SimForceTorque:
             del pos[0]
         if len(pos) < 3:
             return None
-        p0, p1, p2 = pos
+        (x0, y0, z0), (x1, y1, z1), (x2, y2, z2) = pos
         hh = self._h * self._h
-        a = [(p2[k] - 2.0 * p1[k] + p0[k]) / hh for k in range(3)]
-        if not self._moving() and max(abs(p2[k] - p1[k]) for k in range(3)) < 1e-7:
-            pos.clear()  # at rest again
+        ax = (x2 - 2.0 * x1 + x0) / hh
+        ay = (y2 - 2.0 * y1 + y0) / hh
+        az = (z2 - 2.0 * z1 + z0) / hh
+        if abs(x2 - x1) < 1e-7 and abs(y2 - y1) < 1e-7 and abs(z2 - z1) < 1e-7:
+            if not self._moving():
+                pos.clear()  # at rest again
         m = -self._mass
-        fx, fy, fz = m * a[0], m * a[1], m * a[2]
+        fx, fy, fz = m * ax, m * ay, m * az
         zx, zy, zz = zx * 0.08, zy * 0.08, zz * 0.08
         return [fx, fy, fz, zy * fz - zz * fy, zz * fx - zx * fz, zx * fy - zy * fx]
 

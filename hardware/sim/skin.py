@@ -31,7 +31,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from hardware.footprint import project_boxes
+from hardware.footprint import box_corners_local, project_boxes
 from hardware.interfaces import Footprint, PadGeometry, PadReading
 from hardware.touch import TouchArray, TouchParams
 from hardware.transforms import matrix_to_quat, pose_matrix
@@ -146,6 +146,11 @@ class SimSkin:
         self._pads = PADS
         self._index = {p.name: i for i, p in enumerate(PADS)}
         self._pad_link = np.array([pad_links[p.link] for p in PADS])
+        # for the footprints, asked every tick of a descent: plain ints, each link once,
+        # and the pads' corners in their own frames
+        self._pad_link_ints = [int(k) for k in self._pad_link]
+        self._footprint_links = sorted(set(self._pad_link_ints))
+        self._box_corners = box_corners_local(self._box_half)
         self._T_local = [pad_matrix(p) for p in PADS]
         self._T_local_inv = [np.linalg.inv(T) for T in self._T_local]
         # contact attribution box (pad frame): the pad, a little larger, deeper on the inside
@@ -296,11 +301,11 @@ class SimSkin:
 
     def _all_footprints(self) -> list[Footprint]:
         """Every pad's footprint at the current pose, in one pass (link poses read once each)."""
-        links = {int(k): self._link_pose(int(k)) for k in set(self._pad_link.tolist())}
+        links = {k: self._link_pose(k) for k in self._footprint_links}
         T = np.stack(
-            [links[int(k)] @ L for k, L in zip(self._pad_link, self._T_local, strict=True)]
+            [links[k] @ L for k, L in zip(self._pad_link_ints, self._T_local, strict=True)]
         )
-        rect, low, high = project_boxes(T, self._box_half)
+        rect, low, high = project_boxes(T, self._box_half, self._box_corners)
         return [
             Footprint(pad=p.name, corners=tuple(map(tuple, r)), min_z=lo, max_z=hi)
             for p, r, lo, hi in zip(
