@@ -10,13 +10,14 @@ import difflib
 import re
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
-from enum import Enum
 from typing import Any
+
+from bt_blind.status import TextEnum
 
 __all__ = ["Event", "EventKind", "EventLog", "checked_kind", "register_event_kind"]
 
 
-class EventKind(str, Enum):
+class EventKind(TextEnum):
     """What an event says happened: the kinds the shipped behaviours and the runner emit.
 
     A ``str`` whose value is what the tick log writes, so a kind read back from a log
@@ -39,12 +40,6 @@ class EventKind(str, Enum):
     FAILURE = "failure"
     #: A rig fault that ended the run.
     FAULT = "fault"
-
-    def __str__(self) -> str:
-        return self.value
-
-    def __format__(self, spec: str) -> str:
-        return format(self.value, spec)
 
 
 _SHIPPED = frozenset(k.value for k in EventKind)

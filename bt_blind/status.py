@@ -8,13 +8,24 @@ from __future__ import annotations
 
 from enum import Enum
 
-__all__ = ["RunStatus", "EXIT_INTERRUPTED", "exit_code_for"]
+__all__ = ["RunStatus", "EXIT_INTERRUPTED", "TextEnum", "exit_code_for"]
 
 #: Exit code of an interrupted run (Ctrl-C or a stop request), as shells report SIGINT.
 EXIT_INTERRUPTED = 130
 
 
-class RunStatus(str, Enum):
+class TextEnum(str, Enum):
+    """An enum whose members are their text values wherever text goes (``str()``, f-strings,
+    JSON) and compare equal to them, so a value read back from a file is its member."""
+
+    def __str__(self) -> str:
+        return self.value
+
+    def __format__(self, spec: str) -> str:
+        return format(self.value, spec)
+
+
+class RunStatus(TextEnum):
     """How a run ended. A ``str`` whose value is the name, as ``--json``, the tick log and
     the campaigns' result files write it (so a status read back from them compares
     equal to its member)."""
@@ -27,12 +38,6 @@ class RunStatus(str, Enum):
     INTERRUPTED = "INTERRUPTED"
     #: A rig fault ended it (observers see this result; the runner raises HardwareError).
     FAULT = "FAULT"
-
-    def __str__(self) -> str:
-        return self.value
-
-    def __format__(self, spec: str) -> str:
-        return format(self.value, spec)
 
     @property
     def exit_code(self) -> int:
