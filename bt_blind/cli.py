@@ -33,6 +33,7 @@ from bt_blind.errors import (
     TreeLoadErrors,
     UsageError,
 )
+from bt_blind.rigs import RigKind
 from bt_blind.supervise import is_supervised, supervise, wants_supervisor
 from hardware.errors import HardwareInputError
 
@@ -119,7 +120,7 @@ def run_observers(args: argparse.Namespace, out: TextIO) -> list[Any]:
     if getattr(args, "record", None):
         from bt_blind.record import VideoRecorder, check_record_args
 
-        rig = "sim" if args.rig == "real" and args.dry_run else args.rig
+        rig = RigKind.SIM if args.rig == RigKind.REAL and args.dry_run else args.rig
         check_record_args(args.record, args.fps, rig)
         observers.append(VideoRecorder(args.record, args.fps))
     return observers
@@ -134,7 +135,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from bt_blind.runner import Runner
 
     out = sys.stdout
-    simulated = args.rig == "sim" or (args.rig == "real" and args.dry_run)
+    simulated = args.rig == RigKind.SIM or (args.rig == RigKind.REAL and args.dry_run)
     if not simulated:
         for flag, given in (
             ("--scene", args.scene),
@@ -145,19 +146,19 @@ def _cmd_run(args: argparse.Namespace) -> int:
                 raise UsageError(
                     f"{flag} applies to --rig sim or a --dry-run (this run uses --rig {args.rig})"
                 )
-    if args.rig == "null" and args.config:
+    if args.rig == RigKind.NULL and args.config:
         raise UsageError("--config applies to --rig sim or real (this run uses --rig null)")
     if not MIN_SPEED_SCALE <= args.speed_scale <= 1.0:
         raise UsageError(
             f"--speed-scale must be in [{MIN_SPEED_SCALE:g}, 1] (got {args.speed_scale:g}): "
             "the trees' motion timeouts allow motions up to ten times slower"
         )
-    if args.speed_scale != 1.0 and (args.no_safety or args.rig == "null"):
+    if args.speed_scale != 1.0 and (args.no_safety or args.rig == RigKind.NULL):
         raise UsageError("--speed-scale works through the safety layer (not with --no-safety)")
-    if args.rig != "real" and args.dry_run:
+    if args.rig != RigKind.REAL and args.dry_run:
         raise UsageError("--dry-run applies to --rig real (the other rigs never move a robot)")
     if args.no_safety:
-        if args.rig != "sim":
+        if args.rig != RigKind.SIM:
             raise UsageError(
                 f"--no-safety applies to --rig sim only (this run uses --rig {args.rig}): "
                 "the robot always runs behind its safety envelope"
@@ -173,7 +174,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         )
     overrides = parse_sets(args.set)
     tree = load_tree(args.tree, overrides)
-    if args.rig == "real" and args.config:
+    if args.rig == RigKind.REAL and args.config:
         calibrated = calibrated_guards(args.config, tree.param_decls, overrides)
         if calibrated:
             tree = load_tree(args.tree, {**overrides, **calibrated})

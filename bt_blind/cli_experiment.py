@@ -14,6 +14,7 @@ import sys
 from typing import Any
 
 from bt_blind.errors import EXIT_FAILURE, EXIT_OK, BtBlindError, UsageError
+from bt_blind.rigs import RigKind
 from bt_blind.status import EXIT_INTERRUPTED
 
 __all__ = ["register", "cmd_experiment", "cmd_report", "main"]
@@ -238,7 +239,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         overrides=overrides,
         faults=faults,
     )
-    if campaign.rig == "sim":
+    if campaign.rig == RigKind.SIM:
         _check_sim(specs)
     _check_trees(specs, overrides)
     out = args.out or os.path.join("results", campaign.name)

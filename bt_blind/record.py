@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from bt_blind.errors import UsageError
+from bt_blind.rigs import RigKind
 from bt_blind.viz.panels import cut_key
 
 __all__ = ["VideoRecorder", "FORMATS", "check_record_args"]
@@ -32,9 +33,9 @@ def check_record_args(path: str, fps: float, rig: str) -> None:
         raise UsageError(f"--record {path}: the file must end in .mp4 or .gif")
     if not fps > 0 or fps > 60:
         raise UsageError(f"--fps must be in (0, 60] frames per rig second (got {fps:g})")
-    if rig == "real":
+    if rig == RigKind.REAL:
         raise UsageError("--record needs a simulated rig (--rig sim, or --rig real --dry-run)")
-    if rig == "null":
+    if rig == RigKind.NULL:
         raise UsageError("--record needs a simulated rig (the null rig has nothing to show)")
     if suffix == ".mp4" and importlib.util.find_spec("imageio_ffmpeg") is None:
         raise UsageError(

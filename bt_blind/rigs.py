@@ -16,10 +16,12 @@ import os
 from typing import Any
 
 from bt_blind.errors import ConfigError, HardwareError, Location, SceneError, UsageError
+from bt_blind.status import TextEnum
 from hardware.errors import HardwareInputError, RigFault
 
 __all__ = [
     "make_rig",
+    "RigKind",
     "RIG_KINDS",
     "sim_available",
     "load_scene",
@@ -28,7 +30,17 @@ __all__ = [
     "located",
 ]
 
-RIG_KINDS = ("sim", "null", "real")
+
+class RigKind(TextEnum):
+    """The rigs a tree runs on (``--rig``): the simulation, a clock only, the robot."""
+
+    SIM = "sim"
+    NULL = "null"
+    REAL = "real"
+
+
+#: ``--rig``'s choices, the default first.
+RIG_KINDS = tuple(k.value for k in RigKind)
 
 
 def located(e: HardwareInputError, cls: type = SceneError) -> Any:
@@ -99,7 +111,7 @@ def _limits(config: str | os.PathLike[str] | None) -> Any:
 
 
 def make_rig(
-    kind: str,
+    kind: RigKind | str,
     *,
     scene: Any = None,
     gui: bool = False,
@@ -119,11 +131,15 @@ def make_rig(
     UsageError/SceneError/ConfigError (exit 2); a fault while connecting raises
     HardwareError (exit 3).
     """
-    if kind == "null":
+    try:
+        kind = RigKind(kind)
+    except ValueError:
+        raise UsageError(f"unknown rig '{kind}' (choose from {', '.join(RIG_KINDS)})") from None
+    if kind is RigKind.NULL:
         from hardware.null import NullRig
 
         return NullRig()
-    if kind == "sim":
+    if kind is RigKind.SIM:
         sim = _sim()
         if scene is None:
             scene = sim.Scene.default()
@@ -137,21 +153,18 @@ def make_rig(
             raise located(e, SceneError) from None
         except RigFault as e:
             raise HardwareError(f"simulator fault: {e}") from e
-    if kind == "real":
-        if config is None:
-            raise UsageError(
-                "--rig real needs --config RIG.yaml (the robot's addresses and limits)"
-            )
-        try:
-            real = importlib.import_module("hardware.real_rig")
-        except ImportError as e:
-            raise UsageError(f"the real rig cannot be loaded ({e})") from None
-        try:
-            if dry_run and seed is not None:
-                scene = dataclasses.replace(scene or _sim().Scene.default(), seed=int(seed))
-            return real.make_real_rig(os.fspath(config), dry_run=dry_run, scene=scene, gui=gui)
-        except HardwareInputError as e:
-            raise located(e, ConfigError) from None
-        except RigFault as e:
-            raise HardwareError(f"rig fault: {e}") from e
-    raise UsageError(f"unknown rig '{kind}' (choose from {', '.join(RIG_KINDS)})")
+    # RigKind.REAL
+    if config is None:
+        raise UsageError("--rig real needs --config RIG.yaml (the robot's addresses and limits)")
+    try:
+        real = importlib.import_module("hardware.real_rig")
+    except ImportError as e:
+        raise UsageError(f"the real rig cannot be loaded ({e})") from None
+    try:
+        if dry_run and seed is not None:
+            scene = dataclasses.replace(scene or _sim().Scene.default(), seed=int(seed))
+        return real.make_real_rig(os.fspath(config), dry_run=dry_run, scene=scene, gui=gui)
+    except HardwareInputError as e:
+        raise located(e, ConfigError) from None
+    except RigFault as e:
+        raise HardwareError(f"rig fault: {e}") from e

@@ -25,6 +25,7 @@ from typing import Any
 
 from bt_blind.events import EventKind
 from bt_blind.experiments.campaigns import RunSpec
+from bt_blind.rigs import RigKind
 from bt_blind.status import RunStatus
 
 __all__ = [
@@ -72,20 +73,20 @@ def scene_for(spec: RunSpec) -> Any:
 
 def _rig_for(spec: RunSpec) -> Any:
     """The worker's rig for this spec, reset to the spec's scene and seed."""
-    if spec.rig == "null":
+    if spec.rig == RigKind.NULL:
         from hardware.null import NullRig
 
         return NullRig()
-    if spec.rig != "sim":
+    if spec.rig != RigKind.SIM:
         raise ValueError(f"campaign runs support the 'sim' and 'null' rigs, not '{spec.rig}'")
     scene = scene_for(spec)
-    rig = _RIGS.get("sim")
+    rig = _RIGS.get(RigKind.SIM)
     if rig is None:
         from hardware.sim import SimRig
 
         with _quiet_stderr():  # pybullet prints a build banner on connect
             rig = SimRig(scene)
-        _RIGS["sim"] = rig
+        _RIGS[RigKind.SIM] = rig
     else:
         rig.reset(scene)
     return rig
@@ -194,7 +195,7 @@ def summarise(spec: RunSpec, run: Any, info: dict[str, Any], wall_s: float) -> d
     failures = [e for e in events if e.kind == EventKind.FAILURE]
     total = info.get("objects_total")
     n_in = info.get("objects_in_bin")
-    if total is None and spec.rig != "null":
+    if total is None and spec.rig != RigKind.NULL:
         total = len(spec.objects)
     success = None
     if isinstance(total, int) and total > 0 and isinstance(n_in, int):
@@ -278,7 +279,7 @@ def run_spec(spec: RunSpec) -> dict[str, Any]:
         finally:
             py_trees.blackboard.Blackboard.clear()
         info = _safe_info(rig)
-        if spec.rig == "null":
+        if spec.rig == RigKind.NULL:
             rig.close()
         result = summarise(spec, run, info, time.perf_counter() - t0)
         return _with_cpu(_kept_log(spec, result, observers), cpu0)
