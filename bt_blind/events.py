@@ -12,9 +12,17 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
+from bt_blind.errors import SetupError
 from bt_blind.status import TextEnum
 
-__all__ = ["Event", "EventKind", "EventLog", "checked_kind", "register_event_kind"]
+__all__ = [
+    "Event",
+    "EventKind",
+    "EventKindError",
+    "EventLog",
+    "checked_kind",
+    "register_event_kind",
+]
 
 
 class EventKind(TextEnum):
@@ -42,6 +50,13 @@ class EventKind(TextEnum):
     FAULT = "fault"
 
 
+class EventKindError(SetupError, ValueError):
+    """An event of a kind neither shipped nor registered: a mistake in the behaviour that
+    emits it, reported as the CLI reports a tree that cannot run (exit 2, no traceback;
+    the runner stops the rig first). A ``ValueError`` too, so a parameter check that
+    raises it is a located load error."""
+
+
 _SHIPPED = frozenset(k.value for k in EventKind)
 _REGISTERED: set[str] = set()
 
@@ -59,8 +74,8 @@ def register_event_kind(name: str) -> str:
 
 
 def checked_kind(kind: EventKind | str) -> str:
-    """``kind`` as the tick log writes it; ValueError, with a did-you-mean, for a kind that
-    is neither a shipped one (:class:`EventKind`) nor registered."""
+    """``kind`` as the tick log writes it; :class:`EventKindError`, with a did-you-mean, for
+    a kind that is neither a shipped one (:class:`EventKind`) nor registered."""
     if isinstance(kind, EventKind):
         return kind.value
     if kind in _SHIPPED or kind in _REGISTERED:
@@ -68,7 +83,7 @@ def checked_kind(kind: EventKind | str) -> str:
     known = sorted(_SHIPPED | _REGISTERED)
     close = difflib.get_close_matches(str(kind), known, n=1)
     hint = f"; did you mean '{close[0]}'?" if close else ""
-    raise ValueError(
+    raise EventKindError(
         f"unknown event kind {kind!r}{hint} (kinds: {', '.join(known)}; a behaviour's own "
         "kind is registered with bt_blind.events.register_event_kind)"
     )
@@ -111,8 +126,8 @@ class EventLog:
         self._subscribers: list[Callable[[Event], None]] = []
 
     def emit(self, event: Event) -> None:
-        """Record an event and tell every subscriber; ValueError for an unknown kind
-        (:func:`checked_kind`), which is a programming error in the behaviour."""
+        """Record an event and tell every subscriber; :class:`EventKindError` for an unknown
+        kind (:func:`checked_kind`), a mistake in the behaviour that emitted it."""
         kind = checked_kind(event.kind)
         if kind is not event.kind:
             event = replace(event, kind=kind)

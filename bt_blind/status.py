@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from enum import Enum
 
+from bt_blind.errors import EXIT_FAILURE, EXIT_HARDWARE, EXIT_OK
+
 __all__ = ["RunStatus", "EXIT_INTERRUPTED", "TextEnum", "exit_code_for"]
 
 #: Exit code of an interrupted run (Ctrl-C or a stop request), as shells report SIGINT.
@@ -47,11 +49,11 @@ class RunStatus(TextEnum):
 
 
 _EXIT = {
-    RunStatus.SUCCESS: 0,
-    RunStatus.FAILURE: 1,
-    RunStatus.TIMEOUT: 1,
+    RunStatus.SUCCESS: EXIT_OK,
+    RunStatus.FAILURE: EXIT_FAILURE,
+    RunStatus.TIMEOUT: EXIT_FAILURE,
     RunStatus.INTERRUPTED: EXIT_INTERRUPTED,
-    RunStatus.FAULT: 3,
+    RunStatus.FAULT: EXIT_HARDWARE,
 }
 
 
@@ -61,4 +63,4 @@ def exit_code_for(status: RunStatus | str) -> int:
     try:
         return RunStatus(status).exit_code
     except ValueError:
-        return 1
+        return EXIT_FAILURE

@@ -45,7 +45,7 @@ STOP_BOUND_S = 10.0
 #: How long (s) the dashboard stop after a crash may take.
 DASHBOARD_BOUND_S = 2.0
 
-_EXIT_FAULT = 3
+_EXIT_FAULT = RunStatus.FAULT.exit_code
 _SIGNALS = tuple(
     s for s in (signal.SIGINT, signal.SIGTERM, getattr(signal, "SIGHUP", None)) if s is not None
 )

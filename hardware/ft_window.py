@@ -20,10 +20,36 @@ from collections.abc import Sequence
 
 from hardware.interfaces import Wrench
 
-__all__ = ["GUARD_WINDOW_S", "boxcar_wrenches"]
+__all__ = ["GUARD_WINDOW_S", "boxcar_mean", "boxcar_wrenches"]
 
 #: The span (s) each guard reading averages: the period of the default 50 Hz tick.
 GUARD_WINDOW_S = 0.02
+
+
+def boxcar_mean(readings: Sequence[Sequence[float]]) -> Sequence[float]:
+    """The mean of ``readings`` (six numbers each, at least one), axis by axis.
+
+    Each axis is added from 0.0, left to right (what ``sum()`` does up to Python 3.11;
+    later versions compensate), so the real rig's guards and the simulated sensor get the
+    same numbers on every Python. The usual lengths are spelled out: the simulated
+    sensor asks once per physics substep.
+    """
+    k = len(readings)
+    if k == 1:
+        return readings[0]
+    if k == 2:
+        r0, r1 = readings
+        return [(0.0 + x + y) / 2 for x, y in zip(r0, r1, strict=True)]
+    if k == 3:
+        r0, r1, r2 = readings
+        return [(0.0 + x + y + z) / 3 for x, y, z in zip(r0, r1, r2, strict=True)]
+    out = []
+    for axis in zip(*readings, strict=True):
+        total = 0.0
+        for x in axis:
+            total += x
+        out.append(total / k)
+    return out
 
 
 def boxcar_wrenches(readings: Sequence[Sequence[float]], first: int, n: int) -> list[Wrench]:
@@ -35,11 +61,6 @@ def boxcar_wrenches(readings: Sequence[Sequence[float]], first: int, n: int) -> 
     n = max(int(n), 1)
     out: list[Wrench] = []
     for j in range(max(first, 0), len(readings)):
-        lo = max(0, j - n + 1)
-        k = j + 1 - lo
-        if k == 1:
-            v = readings[j]
-        else:
-            v = [sum(axis) / k for axis in zip(*readings[lo : j + 1], strict=True)]
+        v = boxcar_mean(readings[max(0, j - n + 1) : j + 1])
         out.append(Wrench((v[0], v[1], v[2]), (v[3], v[4], v[5])))
     return out

@@ -50,3 +50,28 @@ def test_a_misspelt_kind_in_a_tree_file_is_a_located_load_error() -> None:
     assert e.startswith("t.yaml:3:11: Event params: unknown event kind 'objet_binned'; ")
     assert "did you mean 'object_binned'?" in e
     load_tree_text("root:\n  behaviour: Event\n  params: {kind: object_binned}\n", "t.yaml")
+
+
+def test_a_behaviour_that_emits_an_unregistered_kind_stops_the_run_with_a_setup_error(
+    null_rig,
+) -> None:
+    from py_trees.common import Status
+
+    from bt_blind.behaviour import BlindBehaviour
+    from bt_blind.errors import SetupError
+    from bt_blind.registry import Registry
+    from bt_blind.runner import Runner
+
+    class Chatty(BlindBehaviour):
+        """Emits a kind nobody registered."""
+
+        NAME = "Chatty"
+
+        def update(self) -> Status:
+            self.emit("chatter", "hello")
+            return Status.SUCCESS
+
+    loaded = load_tree_text("root: {behaviour: Chatty}\n", "t.yaml", registry=Registry([Chatty]))
+    with pytest.raises(SetupError, match="unknown event kind 'chatter'") as e:
+        Runner(loaded, null_rig).run()
+    assert e.value.exit_code == 2 and null_rig.stopped  # the rig stopped before the report

@@ -30,7 +30,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from hardware.ft_window import GUARD_WINDOW_S
+from hardware.ft_window import GUARD_WINDOW_S, boxcar_mean
 from hardware.interfaces import Wrench
 
 __all__ = ["SimForceTorque"]
@@ -189,29 +189,13 @@ class SimForceTorque:
         # the guard's reading, made at once: the offset it uses changes only at a zero,
         # which drops the readings before it (the same numbers as made when asked);
         # (signal + bias - offset) + noise, in that order
-        i = self._index
-        blocks = self._blocks
-        b = i // _BLOCK
-        block = blocks[b] if b < len(blocks) else None
-        z = block[i % _BLOCK] if block is not None else self._noise(i)
-        v = [s + b_ - o + n for s, b_, o, n in zip(self._sig, self._bias, self._offset, z)]  # noqa: B905
+        z = self._noise(self._index)
+        v = [s + b - o + n for s, b, o, n in zip(self._sig, self._bias, self._offset, z)]  # noqa: B905
         recent = self._recent
         recent.append(v)
         if len(recent) > self._box:
             del recent[0]
-        # the boxcar mean of the last readings (hardware.ft_window's), added from 0.0 left
-        # to right as sum() does on Python 3.11, spelled out for the usual lengths
-        k = len(recent)
-        if k == 1:
-            m = v
-        elif k == 3:
-            r0, r1, r2 = recent
-            m = [(0.0 + x + y + w) / 3 for x, y, w in zip(r0, r1, r2)]  # noqa: B905 - 6 long
-        elif k == 2:
-            r0, r1 = recent
-            m = [(0.0 + x + y) / 2 for x, y in zip(r0, r1)]  # noqa: B905 - 6 long
-        else:
-            m = [sum(axis) / k for axis in zip(*recent)]  # noqa: B905
+        m = boxcar_mean(recent)
         hist = self._hist
         hist.append(Wrench((m[0], m[1], m[2]), (m[3], m[4], m[5])))
         if len(hist) > _TRIM:

@@ -502,9 +502,23 @@ _TOP_READERS: dict[str, Callable[[YamlDoc, yaml.Node], Any]] = {
     "fidelity": lambda doc, n: _numbers(
         doc, "fidelity", n, PROFILES[DEFAULT_PROFILE]["fidelity"], FIDELITY_BOUNDS
     ),
+    # defined further down: looked up when a scene is read
     "faults": lambda doc, n: _faults(doc, n),
     "detector": lambda doc, n: _detector(doc, n),
 }
+
+
+def _misspelt(node: yaml.Node, key: str) -> bool:
+    """Whether an object's mapping has an unknown key close to ``key`` (reported already,
+    with ``key`` as its did-you-mean: a missing ``key`` would say the same twice)."""
+    if not isinstance(node, yaml.MappingNode):
+        return False
+    unknown = [
+        k.value
+        for k, _v in node.value
+        if isinstance(k, yaml.ScalarNode) and k.value not in _OBJECT_KEYS
+    ]
+    return bool(difflib.get_close_matches(key, unknown, n=1))
 
 
 def _object(doc: YamlDoc, node: yaml.Node, others: list[ObjectSpec]) -> ObjectSpec:
@@ -513,9 +527,12 @@ def _object(doc: YamlDoc, node: yaml.Node, others: list[ObjectSpec]) -> ObjectSp
     m = doc.mapping(node, "an object", _OBJECT_KEYS, errors)
     tname: str | None = None
     if "type" not in m:
-        errors.append(
-            doc.error(node, "an object needs a 'type' (one of: " + ", ".join(OBJECT_TYPES) + ")")
-        )
+        if not _misspelt(node, "type"):
+            errors.append(
+                doc.error(
+                    node, "an object needs a 'type' (one of: " + ", ".join(OBJECT_TYPES) + ")"
+                )
+            )
     else:
         tnode = m["type"][1]
         v = doc.value(tnode)
@@ -533,18 +550,23 @@ def _object(doc: YamlDoc, node: yaml.Node, others: list[ObjectSpec]) -> ObjectSp
     xy: tuple[float, float] | None = None
     xnode = m["xy"][1] if "xy" in m else None
     if xnode is None:
-        errors.append(
-            doc.error(node, "an object needs 'xy: [x, y]' (its base position on the table, m)")
-        )
+        if not _misspelt(node, "xy"):
+            errors.append(
+                doc.error(node, "an object needs 'xy: [x, y]' (its base position on the table, m)")
+            )
     elif not isinstance(xnode, yaml.SequenceNode) or len(xnode.value) != 2:
         errors.append(
             doc.error(xnode, f"xy must be a list of two numbers [x, y], got {_kind(xnode)}")
         )
     else:
-        try:
-            xy = (_number(doc, xnode.value[0], "xy[0]"), _number(doc, xnode.value[1], "xy[1]"))
-        except HardwareInputError as e:
-            errors.append(e)
+        parts = []
+        for i, n in enumerate(xnode.value):
+            try:
+                parts.append(_number(doc, n, f"xy[{i}]"))
+            except HardwareInputError as e:
+                errors.append(e)
+        if len(parts) == 2:
+            xy = (parts[0], parts[1])
     yaw = 0.0
     if "yaw_deg" in m:
         try:

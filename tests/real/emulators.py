@@ -97,12 +97,12 @@ def emulated_config(tmp_path: Path) -> tuple[Path, str]:
 #: emulator and 11.1 s for the run over a 50 s run), so two fit beside each other; more
 #: would starve a 2-core machine running other tests beside them, and a control cycle
 #: stalled past the controller's 250 ms watchdog ends a run that no test meant to end.
-RIG_LOCK = Path(tempfile.gettempdir()) / "bt-blind-rig-emulator.lock"
+RIG_LOCK = Path(tempfile.gettempdir()) / "bt-blind-rig-emulator.lock"  # slot i: .i.lock
 
 #: How many emulated rigs may run at once (``BT_BLIND_TEST_RIGS`` overrides).
 RIG_SLOTS = int(os.environ.get("BT_BLIND_TEST_RIGS", "2"))
 
-_slot_depth = 0  # how deep this process holds RIG_LOCK
+_slot_depth = 0  # how deep this process holds a rig slot
 
 
 @contextlib.contextmanager

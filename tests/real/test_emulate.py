@@ -383,6 +383,9 @@ def test_a_frozen_or_killed_controller_ends_the_run_with_exit_3(tmp_path: Path, 
     [
         ("protective", "arm", "protective stop"),
         ("silent 5", "arm", "state is stale"),
+        # the command path ("X not sent: lost the RTDE connection") or the cycle's health
+        # check ("lost the RTDE connection (receive interface)") sees the reset first,
+        # whichever runs first after it: both say this
         ("reset", "arm", "the link was reset (the controller restarted"),
         ("script stop", "arm", "control script"),
         ("script restart", "arm", "the control program restarted: its operation count is"),

@@ -104,6 +104,20 @@ def test_every_mistake_of_a_scene_is_reported_at_once_in_the_files_order() -> No
     assert all(line.startswith("s.yaml:") for line in str(err).splitlines())
 
 
+def test_a_misspelt_key_is_said_once_and_each_coordinate_on_its_own() -> None:
+    err = _error("objects:\n  - {typ: can, xy: [a, b]}\n")
+    assert [m.message.split(" (")[0].split(";")[0] for m in err.errors] == [
+        "unknown key 'typ' in an object",
+        "xy[0] must be a number, got 'a'",
+        "xy[1] must be a number, got 'b'",
+    ]  # no "an object needs a 'type'" besides the did-you-mean
+    err = _error("objects:\n  - {yaw_deg: 3}\n")
+    assert [e.message.split(" (")[0] for e in err.errors] == [
+        "an object needs a 'type'",
+        "an object needs 'xy: [x, y]'",
+    ]
+
+
 def test_missing_file() -> None:
     with pytest.raises(HardwareInputError) as info:
         load_scene("/nonexistent/scene.yaml")
