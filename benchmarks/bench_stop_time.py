@@ -99,6 +99,7 @@ def stop_time(fault: str, after: float = 9.0, tree: str = "clear_table") -> dict
     finally:
         if fault == "frozen":
             os.kill(emu.pid, signal.SIGCONT)
+            time.sleep(1.0)  # thawed, the controller's watchdog sees the kicks have stopped
         try:
             emu.stdin.write("quit\n")
             emu.stdin.flush()
