@@ -66,7 +66,8 @@ LONG_MODULES = (
 #: long each takes here (s). The xdist scheduler (``--dist worksteal``) hands each worker a
 #: contiguous share of the collection; these are dealt to the shares, each to the one with
 #: the least so far, at their heads, so the emulated rigs run side by side from the start
-#: (two at most: ``tests/real/emulators.py``'s rig slots) instead of one after another.
+#: (with ``BT_BLIND_TEST_RIGS=2``: ``tests/real/emulators.py``'s rig slots) instead of one
+#: after another.
 LONGEST_TESTS = {
     "test_the_paper_tree_clears_the_default_can_through_the_drivers": 130.0,
     "test_calibration_measures_the_emulated_sensors_and_finds_the_table": 70.0,
@@ -106,12 +107,14 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
         return rel in LONG_MODULES
 
     items.sort(key=lambda item: not long(item))
+    from tests.real.emulators import RIG_SLOTS
+
     workers = int(getattr(config, "workerinput", {}).get("workercount", 1))
     longest = sorted(
         (i for i in items if i.name in LONGEST_TESTS), key=lambda i: -LONGEST_TESTS[i.name]
     )
-    if workers < 2 or not longest:
-        return
+    if workers < 2 or RIG_SLOTS < 2 or not longest:
+        return  # one rig at a time: a second worker would wait for the slot, not work
     heads: list[list[pytest.Item]] = [[] for _ in range(workers)]
     load = [0.0] * workers
     for item in longest:

@@ -487,27 +487,6 @@ def _profile(doc: YamlDoc, node: yaml.Node) -> str:
     return pv
 
 
-#: How each top-level key of a scene is read (``objects`` apart: each object on its own).
-_TOP_READERS: dict[str, Callable[[YamlDoc, yaml.Node], Any]] = {
-    "name": _name,
-    "seed": _seed,
-    "friction": lambda doc, n: _number(doc, n, "friction", 0.0, 5.0),
-    "table_z": lambda doc, n: _number(doc, n, "table_z", *TABLE_Z_RANGE),
-    "noise": lambda doc, n: _numbers(doc, "noise", n, DEFAULT_NOISE, {}),
-    "rates": _rates,
-    "placement_jitter": lambda doc, n: _numbers(
-        doc, "placement_jitter", n, DEFAULT_JITTER, {"xy": (0.0, 0.02), "yaw_deg": (0.0, 10.0)}
-    ),
-    "profile": _profile,
-    "fidelity": lambda doc, n: _numbers(
-        doc, "fidelity", n, PROFILES[DEFAULT_PROFILE]["fidelity"], FIDELITY_BOUNDS
-    ),
-    # defined further down: looked up when a scene is read
-    "faults": lambda doc, n: _faults(doc, n),
-    "detector": lambda doc, n: _detector(doc, n),
-}
-
-
 def _misspelt(node: yaml.Node, key: str) -> bool:
     """Whether an object's mapping has an unknown key close to ``key`` (reported already,
     with ``key`` as its did-you-mean: a missing ``key`` would say the same twice)."""
@@ -645,6 +624,26 @@ def _detector(doc: YamlDoc, node: yaml.Node) -> dict[str, Any]:
     except ValueError as exc:
         raise doc.error(node, f"detector: {exc}") from None
     return out
+
+
+#: How each top-level key of a scene is read (``objects`` apart: each object on its own).
+_TOP_READERS: dict[str, Callable[[YamlDoc, yaml.Node], Any]] = {
+    "name": _name,
+    "seed": _seed,
+    "friction": lambda doc, n: _number(doc, n, "friction", 0.0, 5.0),
+    "table_z": lambda doc, n: _number(doc, n, "table_z", *TABLE_Z_RANGE),
+    "noise": lambda doc, n: _numbers(doc, "noise", n, DEFAULT_NOISE, {}),
+    "rates": _rates,
+    "placement_jitter": lambda doc, n: _numbers(
+        doc, "placement_jitter", n, DEFAULT_JITTER, {"xy": (0.0, 0.02), "yaw_deg": (0.0, 10.0)}
+    ),
+    "profile": _profile,
+    "fidelity": lambda doc, n: _numbers(
+        doc, "fidelity", n, PROFILES[DEFAULT_PROFILE]["fidelity"], FIDELITY_BOUNDS
+    ),
+    "faults": _faults,
+    "detector": _detector,
+}
 
 
 def load_scene(path: str | Path) -> Scene:

@@ -94,13 +94,15 @@ def emulated_config(tmp_path: Path) -> tuple[Path, str]:
 #: Held while a whole emulated rig runs: at most :data:`RIG_SLOTS` at a time on this
 #: machine. One rig (a PyBullet world at 150 Hz and a 500 Hz RTDE server, with a client
 #: beside it) takes about a third of one core here (measured: 5.4 s of CPU for the
-#: emulator and 11.1 s for the run over a 50 s run), so two fit beside each other; more
-#: would starve a 2-core machine running other tests beside them, and a control cycle
-#: stalled past the controller's 250 ms watchdog ends a run that no test meant to end.
+#: emulator and 11.1 s for the run over a 50 s run), so two fit beside each other for the
+#: CPU; but a real-time run's outcome rests on its cycles' timing, and with two rigs side
+#: by side the paper's tree through the drivers ended FAILURE once in 13 suites (it
+#: otherwise clears the can). One at a time, then, unless asked for more.
 RIG_LOCK = Path(tempfile.gettempdir()) / "bt-blind-rig-emulator.lock"  # slot i: .i.lock
 
-#: How many emulated rigs may run at once (``BT_BLIND_TEST_RIGS`` overrides).
-RIG_SLOTS = int(os.environ.get("BT_BLIND_TEST_RIGS", "2"))
+#: How many emulated rigs may run at once (``BT_BLIND_TEST_RIGS=2``: the suite in about
+#: 265 s instead of about 385 s here, at the risk above).
+RIG_SLOTS = int(os.environ.get("BT_BLIND_TEST_RIGS", "1"))
 
 _slot_depth = 0  # how deep this process holds a rig slot
 
