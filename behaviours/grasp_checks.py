@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 from behaviours import grasp_plan as gp
 from behaviours import shape_fit as sf
-from behaviours.grasp import holds_object
+from behaviours.lattice_grasp import holds_object
 from behaviours.ranked_grasp import SESSION_PORT, no_session, session_of
 from behaviours.run_memory import MEMORY_PORT, memory_of
 from bt_blind.behaviour import BlindBehaviour, Port, Status, param

@@ -31,6 +31,7 @@ __all__ = [
     "action_leg",
     "LegRunner",
     "gripper_idle",
+    "jaws_leg",
     "zeroed_at_rest",
 ]
 
@@ -115,6 +116,20 @@ def action_leg(
 ) -> Leg:
     """A leg that runs ``action`` and waits (``dwell`` seconds, then until ``until()``)."""
     return Leg(None, label=label, action=action, until=until, dwell=dwell, timeout=timeout)
+
+
+#: Least wait of a jaw motion (rig s) before its end is read from the gripper's busy flag.
+JAW_DWELL = 0.05
+
+
+def jaws_leg(
+    gripper: Any, width: float, force: float, label: str, *, dwell: float = JAW_DWELL
+) -> Leg:
+    """Move the jaws to ``width`` (m) at ``force`` (N) and wait until they stop (at least
+    ``dwell`` rig seconds)."""
+    return action_leg(
+        lambda: gripper.move(width, force), label, until=gripper_idle(gripper), dwell=dwell
+    )
 
 
 def zeroed_at_rest(

@@ -20,7 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from enum import Enum
 
-from behaviours.drop_in_bin import release_leg
+from behaviours.carry import release_leg
 from behaviours.legs import Leg, zeroed_at_rest
 from behaviours.motion import MovingBehaviour
 from bt_blind.behaviour import Port, Status, param

@@ -33,6 +33,7 @@ Example::
 from __future__ import annotations
 
 import concurrent.futures
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import Enum
@@ -45,7 +46,16 @@ from bt_blind.errors import SetupError
 from bt_blind.events import Event, EventKind, EventLog
 from bt_blind.rigview import RigView
 
-__all__ = ["Port", "NoParams", "BlindBehaviour", "Status", "Pending", "param"]
+__all__ = [
+    "Port",
+    "NoParams",
+    "BlindBehaviour",
+    "StepTree",
+    "Status",
+    "Pending",
+    "param",
+    "param_of",
+]
 
 T = TypeVar("T")
 
@@ -54,6 +64,13 @@ def param(default: Any, doc: str) -> Any:
     """A field of a behaviour's ``Params`` dataclass with its default and its doc (what
     ``bt-blind behaviours``, the JSON Schema and the docs show for it)."""
     return field(default=default, metadata={"doc": doc})
+
+
+def param_of(params_cls: type, name: str, doc: str = "") -> Any:
+    """A field with the default (and the doc, unless given) of ``params_cls``'s field
+    ``name``: a :class:`StepTree`'s params are its steps', their defaults written once."""
+    f = next(f for f in dataclasses.fields(params_cls) if f.name == name)
+    return param(f.default, doc or str(f.metadata.get("doc", "")))
 
 
 _MISSING = object()
@@ -83,6 +100,29 @@ class Pending(Enum):
     """What :meth:`BlindBehaviour.off_loop` returns while its computation runs."""
 
     PENDING = "pending"
+
+
+class StepTree:
+    """A behaviour a tree names like any other, made of a bundled subtree of single steps.
+
+    It declares what a behaviour declares (``NAME``, ``Params``, ``INPUTS``,
+    ``OUTPUTS``, ``NEEDS``) and ``STEPS``, the bundled tree that does the work
+    (``"steps/try_grasp_lattice"``: one motion or one decision per node, its
+    retries and fallbacks as tree nodes). Where a tree writes
+    ``behaviour: TryGraspLattice``, the loader checks the params and ports
+    against this declaration and puts the steps in its place, in a namespace of
+    the node's name, the params as the steps tree's ``${...}`` values and the
+    ports remapped to the keys the tree gave. So the viewer, the tick log and
+    the BT.CPP export show every step, and a user can copy the steps file to
+    change a retry or a fallback in YAML.
+    """
+
+    NAME: ClassVar[str] = ""
+    Params: ClassVar[type] = NoParams
+    INPUTS: ClassVar[dict[str, Port]] = {}
+    OUTPUTS: ClassVar[dict[str, Port]] = {}
+    NEEDS: ClassVar[tuple[str, ...]] = ()
+    STEPS: ClassVar[str] = ""
 
 
 #: The one thread that runs planners off the tick loop on a real-time rig.

@@ -378,6 +378,8 @@ def _cmd_behaviours(args: argparse.Namespace) -> int:
                 print(f"    {section[:-1]:<6} {port}: {v['type']} (key '{v['key']}'){doc}")
         if d["needs"]:
             print(f"    needs  {', '.join(d['needs'])}")
+        if "steps" in d:
+            print(f"    steps  {d['steps']}")
     return 0
 
 

@@ -19,7 +19,36 @@ from py_trees.common import Status
 from bt_blind.errors import SetupError
 from bt_blind.events import Event, EventKind
 
-__all__ = ["Timeout", "CONDITION_OPS", "compare", "blackboard_condition"]
+__all__ = ["Timeout", "RepeatWithinTick", "CONDITION_OPS", "compare", "blackboard_condition"]
+
+#: Successes of its child a :class:`RepeatWithinTick` takes in one tick at most: a child
+#: that succeeds at once, every time, still lets the tree's tick end.
+MAX_REPEATS_PER_TICK = 100
+
+
+class RepeatWithinTick(py_trees.decorators.Repeat):
+    """py_trees' :class:`~py_trees.decorators.Repeat`, but a child that succeeds runs again
+    in the same tick, as BT.CPP's ``Repeat`` runs a synchronous child.
+
+    A loop written in the tree (the next scan line, the next grasp pose) then starts its
+    next round on the tick the last one ended, as a loop inside one behaviour would,
+    instead of a tick later. At most :data:`MAX_REPEATS_PER_TICK` rounds run in one tick.
+    """
+
+    def tick(self) -> Any:
+        """Tick the child until it is RUNNING or FAILED, or ``num_success`` is reached."""
+        if self.status != Status.RUNNING:
+            self.initialise()
+        new_status = Status.RUNNING
+        for _ in range(MAX_REPEATS_PER_TICK):
+            yield from self.decorated.tick()
+            new_status = self.update()
+            if new_status != Status.RUNNING or self.decorated.status != Status.SUCCESS:
+                break
+        if new_status != Status.RUNNING:
+            self.stop(new_status)
+        self.status = new_status
+        yield self
 
 
 class Timeout(py_trees.decorators.Decorator):

@@ -67,6 +67,7 @@ from bt_blind.treefile.loaded import (
 from bt_blind.treefile.nodes import NodeReader
 from bt_blind.treefile.params import ParamsReader
 from bt_blind.treefile.sources import bundled_trees, display_path, read_tree_text, resolve_source
+from bt_blind.treefile.steps import StepsReader
 from bt_blind.treefile.subtrees import SubtreeReader
 from bt_blind.treefile.types import TypeMismatch, TypeSpec
 from bt_blind.treefile.yamlsrc import YNode, parse_yaml
@@ -83,7 +84,7 @@ __all__ = [
 ]
 
 
-class _Loader(ParamsReader, NodeReader, SubtreeReader):
+class _Loader(ParamsReader, NodeReader, SubtreeReader, StepsReader):
     """One pass over a tree file and its includes, collecting every error."""
 
     def __init__(self, registry: Registry) -> None:
@@ -246,8 +247,16 @@ class _Loader(ParamsReader, NodeReader, SubtreeReader):
                 self.error(f"'description' must be text, got {describe(y)}", y.loc())
         if "goal" in body and instance_loc is None:  # an included tree's goal is its includer's
             self.goal = self.goal_of(body["goal"])
+        declared = self.steps_params(body, scope) if "steps_of" in body else None
         self.params(
-            body.get("params"), scope, incoming, incoming_locs, overrides, instance_loc, doc
+            body.get("params"),
+            scope,
+            incoming,
+            incoming_locs,
+            overrides,
+            instance_loc,
+            doc,
+            declared,
         )
         if "root" not in body:
             self.error("missing 'root' (the tree's top node)", doc.loc())

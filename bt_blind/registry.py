@@ -26,7 +26,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
-from bt_blind.behaviour import BlindBehaviour, Port
+from bt_blind.behaviour import BlindBehaviour, Port, StepTree
 from bt_blind.errors import BtBlindError
 from bt_blind.treefile.types import TypeSpec, spec_from_annotation
 
@@ -135,7 +135,7 @@ class Registry:
 
     def __init__(self, behaviours: Iterable[type] = (), source: str = "") -> None:
         """A registry holding ``behaviours`` (classes); entry points are read by :meth:`default`."""
-        self._classes: dict[str, type[BlindBehaviour]] = {}
+        self._classes: dict[str, type[BlindBehaviour] | type[StepTree]] = {}
         self._sources: dict[str, str] = {}
         self._dupes: dict[str, list[str]] = {}
         self._params: dict[str, dict[str, ParamInfo]] = {}
@@ -192,7 +192,7 @@ class Registry:
                     v
                     for v in vars(obj).values()
                     if isinstance(v, type)
-                    and issubclass(v, BlindBehaviour)
+                    and issubclass(v, (BlindBehaviour, StepTree))
                     and v.__module__ == obj.__name__
                     and v.__dict__.get("NAME")
                 ]
@@ -209,8 +209,11 @@ class Registry:
         """Register one behaviour class under its ``NAME``."""
         label = f"{getattr(cls, '__module__', '?')}.{getattr(cls, '__qualname__', cls)}"
         where = f" ({source})" if source else ""
-        if not (isinstance(cls, type) and issubclass(cls, BlindBehaviour)):
-            self.problems.append(f"{label}{where} is not a BlindBehaviour subclass")
+        if not (isinstance(cls, type) and issubclass(cls, (BlindBehaviour, StepTree))):
+            self.problems.append(f"{label}{where} is not a BlindBehaviour or StepTree subclass")
+            return
+        if issubclass(cls, StepTree) and not cls.STEPS:
+            self.problems.append(f"{label}{where} is a StepTree without STEPS")
             return
         name = cls.NAME
         if not name or not isinstance(name, str):
@@ -249,7 +252,7 @@ class Registry:
         close = difflib.get_close_matches(name, self.names(), n=1)
         return close[0] if close else None
 
-    def get(self, name: str) -> type[BlindBehaviour]:
+    def get(self, name: str) -> type[BlindBehaviour] | type[StepTree]:
         """The class registered as ``name``; RegistryError (with a did-you-mean) otherwise."""
         if name in self._dupes:
             raise RegistryError(
@@ -294,4 +297,5 @@ class Registry:
             "inputs": ports(cls.INPUTS),
             "outputs": ports(cls.OUTPUTS),
             "needs": list(cls.NEEDS),
+            **({"steps": f"trees/{cls.STEPS}.yaml"} if issubclass(cls, StepTree) else {}),
         }

@@ -246,6 +246,11 @@ def tree_schema(registry: Registry | None = None) -> dict[str, Any]:
                 "description": "what success means, checked on the robot's own account: "
                 + "; ".join(f"{g.value}: {doc}" for g, doc in GOAL_DOCS.items()),
             },
+            "steps_of": {
+                "type": "string",
+                "description": "this file is the steps of that behaviour: its params and ports "
+                "are the behaviour's (docs/tree-format.md, 'Steps files')",
+            },
             "params": _nullable_object(
                 {
                     "type": "object",

@@ -10,6 +10,7 @@ jaws. Enough to drive every behaviour through its success and failure paths.
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass, field
 
@@ -342,6 +343,15 @@ def run_behaviour(
         if status in (py_trees.common.Status.SUCCESS, py_trees.common.Status.FAILURE):
             break
     return status, events
+
+
+def steps_of(name: str, **params) -> py_trees.behaviour.Behaviour:
+    """A behaviour made of steps (``TryGraspLattice``) as a tree writes it: its steps tree,
+    the ports on their default keys (``/center``, ``/grasp_attempts``, ...)."""
+    from bt_blind.loader import load_tree_text
+
+    text = json.dumps({"tree": "t", "root": {"behaviour": name, "params": params}})
+    return load_tree_text(text).root
 
 
 def bb(key: str):

@@ -5,17 +5,11 @@ from __future__ import annotations
 import numpy as np
 import py_trees
 import pytest
-from pipeline_fakes import Cyl, FakeRig, bb, bb_set, run_behaviour
+from pipeline_fakes import Cyl, FakeRig, bb, bb_set, run_behaviour, steps_of
 from py_trees.common import Status
 
 from behaviours import geometry as geo
-from behaviours.localize import (
-    EstimateCenter,
-    EstimateCenterParams,
-    LinearScanFT,
-    LinearScanParams,
-    OrthogonalProbe,
-)
+from behaviours.localize import EstimateCenter, EstimateCenterParams
 from hardware.interfaces import Footprint
 
 
@@ -35,7 +29,7 @@ def test_linear_scan_finds_p1_on_the_object_and_the_probe_finds_p2() -> None:
     can = Cyl(0.03, 0.6, r=0.05, h=0.14)
     rig = FakeRig(objects=[can])
     bb_set("/footprint", _footprint())
-    st, events = run_behaviour(LinearScanFT(), rig)
+    st, events = run_behaviour(steps_of("LinearScanFT"), rig)
     assert st == Status.SUCCESS
     p1, v1 = bb("/p1"), bb("/v1")
     assert v1 == pytest.approx([0.0, -1.0])
@@ -45,7 +39,7 @@ def test_linear_scan_finds_p1_on_the_object_and_the_probe_finds_p2() -> None:
     assert bb("/probe_z") == pytest.approx(0.06)
     assert events.of_kind("ft_contact") and rig.ft.zeros >= 1
     bb_set("/min_z", 0.14)
-    st, events = run_behaviour(OrthogonalProbe(), rig)
+    st, events = run_behaviour(steps_of("OrthogonalProbe"), rig)
     assert st == Status.SUCCESS
     p2, v2 = bb("/p2"), bb("/v2")
     assert v2 == pytest.approx([1.0, 0.0])
@@ -71,7 +65,7 @@ def test_linear_scan_finds_p1_on_the_object_and_the_probe_finds_p2() -> None:
 def test_linear_scan_without_object_fails_after_every_line() -> None:
     rig = FakeRig()
     bb_set("/footprint", _footprint())
-    st, events = run_behaviour(LinearScanFT(params=LinearScanParams(spacing=0.1)), rig)
+    st, events = run_behaviour(steps_of("LinearScanFT", spacing=0.1), rig)
     assert st == Status.FAILURE
     assert "no F/T contact in the footprint's 3 scan lines" in events.of_kind("failure")[0].message
 
@@ -80,26 +74,26 @@ def test_linear_scan_resumes_with_the_next_line_after_a_miss() -> None:
     rig = FakeRig(objects=[Cyl(-0.08, 0.6)])
     fp = _footprint()
     bb_set("/footprint", fp)
-    assert run_behaviour(LinearScanFT(), rig)[0] == Status.SUCCESS
-    assert bb("/scan_state")["next"] == 1
+    assert run_behaviour(steps_of("LinearScanFT"), rig)[0] == Status.SUCCESS
+    assert bb("/scan_state").next == 1
     rig.objects.clear()
-    st, _ = run_behaviour(LinearScanFT(), rig)
+    st, _ = run_behaviour(steps_of("LinearScanFT"), rig)
     assert st == Status.FAILURE
     # A new footprint starts from the first line again.
     bb_set("/footprint", _footprint())
     rig.objects.append(Cyl(-0.08, 0.6))
-    assert run_behaviour(LinearScanFT(), rig)[0] == Status.SUCCESS
+    assert run_behaviour(steps_of("LinearScanFT"), rig)[0] == Status.SUCCESS
 
 
 def test_missing_inputs_and_unreachable_lines_fail_without_raising() -> None:
     rig = FakeRig()
-    st, ev = run_behaviour(LinearScanFT(), rig)
+    st, ev = run_behaviour(steps_of("LinearScanFT"), rig)
     assert st == Status.FAILURE and "no footprint" in ev.of_kind("failure")[0].message
     bb_set("/footprint", _footprint())
     rig.arm.refuse_all = True
-    st, ev = run_behaviour(LinearScanFT(), rig)
+    st, ev = run_behaviour(steps_of("LinearScanFT"), rig)
     assert st == Status.FAILURE and "unreachable" in ev.of_kind("failure")[0].message
-    st, ev = run_behaviour(OrthogonalProbe(), FakeRig())
+    st, ev = run_behaviour(steps_of("OrthogonalProbe"), FakeRig())
     assert st == Status.FAILURE and "missing" in ev.of_kind("failure")[0].message
 
 
@@ -110,7 +104,7 @@ def test_orthogonal_probe_miss_discards_p1() -> None:
     bb_set("/v1", np.array([0.0, -1.0]))
     bb_set("/probe_z", 0.12)
     rig.arm.pose = rig.arm.pose.with_position((0.0, 0.7, 0.12))
-    st, ev = run_behaviour(OrthogonalProbe(), rig)
+    st, ev = run_behaviour(steps_of("OrthogonalProbe"), rig)
     assert st == Status.FAILURE and "p1 discarded" in ev.of_kind("failure")[0].message
 
 
@@ -132,8 +126,8 @@ def test_probe_height_is_the_pads_lowest_point_without_the_cap() -> None:
     rig = FakeRig(objects=[can])
     r = geo.Rect(-0.12, 0.12, 0.45, 0.75)
     bb_set("/footprint", Footprint("forearm_1", r.corners(), 0.14, 0.25))
-    scan = LinearScanFT(params=LinearScanParams(max_probe_height=None))
+    scan = steps_of("LinearScanFT", max_probe_height=None)
     st, _ = run_behaviour(scan, rig)
     assert st == Status.SUCCESS
     assert bb("/probe_z") == pytest.approx(0.12)
-    assert scan.transit_z == pytest.approx(0.25 + 0.03)
+    assert bb("/scan_state").transit_z == pytest.approx(0.25 + 0.03)

@@ -49,13 +49,23 @@ def test_the_paper_tree_maps_to_btcpp_nodes_and_ports(capsys) -> None:
     assert sweep is not None and sweep.find("Repeat").get("num_cycles") == "-1"
     retry = bt.find(".//RetryUntilSuccessful[@name='UntilBothContacts']")
     assert retry.get("num_attempts") == "8"
-    scan = retry.find(".//LinearScanFT")
-    assert scan.get("scan_speed") == "0.08" and scan.get("footprint") == "{footprint}"
-    assert scan.get("p1") == "{Localize/p1}"  # a subtree's own key, namespaced
-    model = doc.find("TreeNodesModel/Action[@ID='LinearScanFT']")
+    # LinearScanFT is made of steps: the export shows each of them.
+    steps = retry.find(".//Sequence[@name='ScanLines']")
+    plan = steps.find("PlanScanLines")
+    assert plan.get("footprint") == "{footprint}"
+    scan = steps.find(".//ScanAlongLine")
+    assert scan.get("scan_speed") == "0.08"
+    result = steps.find("ScanResult")
+    assert result.get("p1") == "{Localize/p1}"  # a subtree's own key, namespaced
+    model = doc.find("TreeNodesModel/Action[@ID='PlanScanLines']")
     ports = {p.get("name"): p for p in model}
     assert ports["footprint"].tag == "input_port" and ports["footprint"].get("type") == "Footprint"
-    assert ports["p1"].tag == "output_port" and ports["scan_speed"].get("default") == "0.08"
+    model = doc.find("TreeNodesModel/Action[@ID='ScanResult']")
+    ports = {p.get("name"): p for p in model}
+    assert ports["p1"].tag == "output_port"
+    model = doc.find("TreeNodesModel/Action[@ID='ScanAlongLine']")
+    assert {p.get("name"): p for p in model}["scan_speed"].get("default") == "0.08"
+    assert doc.find("TreeNodesModel/Action[@ID='LinearScanFT']") is None
 
 
 def test_a_behaviour_named_like_a_builtin_is_not_read_as_the_builtin() -> None:

@@ -108,3 +108,35 @@ def test_wait_measures_rig_time(null_rig):
         w.tick_once()
         ticks += 1
     assert ticks == 4  # entered at 0.1 s, done at 0.4 s
+
+
+def test_a_repeat_within_tick_runs_its_succeeding_child_again_in_the_same_tick(null_rig):
+    """As BT.CPP's Repeat with a synchronous child: three rounds of a child that succeeds
+    at once take one tick, where py_trees' Repeat takes three; a RUNNING child ends the tick."""
+    from bt_blind.decorators import MAX_REPEATS_PER_TICK, RepeatWithinTick
+
+    counted = []
+
+    class Count(py_trees.behaviour.Behaviour):
+        def update(self):
+            counted.append(1)
+            return Status.SUCCESS
+
+    same = RepeatWithinTick("Loop", Count("c"), num_success=3)
+    same.tick_once()
+    assert same.status == Status.SUCCESS and len(counted) == 3
+    counted.clear()
+    plain = py_trees.decorators.Repeat("Loop", Count("c"), num_success=3)
+    plain.tick_once()
+    assert plain.status == Status.RUNNING and len(counted) == 1
+    counted.clear()
+    forever = RepeatWithinTick("Loop", Count("c"), num_success=-1)
+    forever.tick_once()
+    assert forever.status == Status.RUNNING and len(counted) == MAX_REPEATS_PER_TICK
+    waiting = RepeatWithinTick("Loop", Running("r"), num_success=-1)
+    waiting.tick_once()
+    assert waiting.status == Status.RUNNING
+    tree = load_tree_text(
+        "tree: t\nroot:\n  repeat: {num_success: 2, within_tick: true, child: {behaviour: Succeed}}\n"
+    )
+    assert isinstance(tree.root, RepeatWithinTick)

@@ -32,24 +32,7 @@ def run_json(capsys, *argv: str) -> tuple[int, dict, str]:
     return rc, json.loads(out.strip().splitlines()[-1]), err
 
 
-@pytest.mark.parametrize(
-    "tree",
-    [
-        "clear_table",
-        "clear_table_plus",
-        pytest.param(
-            "baseline_ee_only",
-            marks=pytest.mark.xfail(
-                reason="open: on this scene and seed the baseline's orthogonal probe pushes "
-                "the sliding can 48 cm without its 9 N guard firing (the can resists with "
-                "4-7 N; the guard reads 20 ms means since the guards see every F/T sample); "
-                "it then localizes the can 47 cm off and its grasps are empty. Dry runs at "
-                "--rate 45 and --seed 2, 3 clear the can; see CHANGELOG",
-                strict=True,
-            ),
-        ),
-    ],
-)
+@pytest.mark.parametrize("tree", ["clear_table", "clear_table_plus", "baseline_ee_only"])
 def test_the_shipped_trees_pass_the_real_robots_dry_run(capsys, tree: str) -> None:
     rc, result, _ = run_json(
         capsys, "run", tree, "--rig", "real", "--config", str(CONFIG), "--dry-run"

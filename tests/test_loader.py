@@ -326,7 +326,7 @@ def test_a_shipped_subtree_is_found_from_any_folder(tree_file):
     )
     tree = load_tree(p)
     types = {n.type_name for n in tree.nodes}
-    assert {"LinearScanFT", "OrthogonalProbe", "EstimateCenter"} <= types
+    assert {"ScanAlongLine", "OrthogonalResult", "EstimateCenter"} <= types  # the steps
 
 
 def test_a_local_file_wins_over_a_shipped_one(tree_file):
@@ -403,7 +403,7 @@ def test_every_error_of_a_file_in_one_pass():
         """
     )
     assert errs == [
-        "t.yaml:1:1: unknown top-level key 'tre'; did you mean 'tree'? (allowed: tree, description, goal, params, root)",
+        "t.yaml:1:1: unknown top-level key 'tre'; did you mean 'tree'? (allowed: tree, description, goal, steps_of, params, root)",
         "t.yaml:3:3: sequence needs 'memory: true|false' (true: resume at the running child on the next tick; "
         "false: re-evaluate from the first child every tick)",
         "t.yaml:5:20: unknown behaviour 'Wiat'; did you mean 'Wait'?",
@@ -462,7 +462,7 @@ def test_composite_and_decorator_arguments_are_checked():
         "t.yaml:9:21: parallel 'selected': no child named 'C' (children: A, B)",
         "t.yaml:11:27: inverter 'child' takes one node (wrap several in a sequence), got a list",
         "t.yaml:12:18: unknown argument 'num_sucess' of repeat; did you mean 'num_success'? "
-        "(arguments: name, num_success, child)",
+        "(arguments: name, num_success, within_tick, child)",
         "t.yaml:12:9: repeat needs 'num_success: int' (successes to reach, -1 for forever)",
     ]
 

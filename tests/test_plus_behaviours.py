@@ -187,7 +187,7 @@ def test_tree_loads_and_registers_its_behaviours() -> None:
     tree = load_tree("clear_table_plus")
     types = {n.type_name for n in tree.nodes}
     steps = {"PlanSearchLines", "ProbeLine", "PlanProbeRound", "FitOutline", "RankGrasps"}
-    assert {"DescendRecorded", "RecordOutcome", "DropInBin"} | steps <= types
+    assert {"DescendRecorded", "RecordOutcome", "PlanCarry", "CheckReleased"} | steps <= types
     steps |= {"NextGrasp", "MoveOverGrasp", "CloseOnObject", "CheckJawWidth", "BackOut"}
     assert steps <= types
     assert "/plus_memory" in tree.keys

@@ -19,7 +19,7 @@ from bt_blind.treefile.yamlsrc import YNode
 
 Behaviour = py_trees.behaviour.Behaviour
 
-TOP_LEVEL_KEYS = ("tree", "description", "goal", "params", "root")
+TOP_LEVEL_KEYS = ("tree", "description", "goal", "steps_of", "params", "root")
 BEHAVIOUR_KEYS = ("behaviour", "name", "params", "inputs", "outputs")
 SUBTREE_KEYS = ("file", "name", "namespace", "params", "remap")
 PARAM_DECL_KEYS = ("type", "default", "doc", "choices")

@@ -167,7 +167,8 @@ def _build_retry(name: str, v: dict[str, Any], children: list[Behaviour]) -> Beh
 
 
 def _build_repeat(name: str, v: dict[str, Any], children: list[Behaviour]) -> Behaviour:
-    return py_trees.decorators.Repeat(name=name, child=children[0], num_success=v["num_success"])
+    cls = bt_decorators.RepeatWithinTick if v.get("within_tick") else py_trees.decorators.Repeat
+    return cls(name=name, child=children[0], num_success=v["num_success"])
 
 
 def _build_timeout(name: str, v: dict[str, Any], children: list[Behaviour]) -> Behaviour:
@@ -265,6 +266,12 @@ DECORATORS: dict[str, Kind] = {
         {
             "name": Arg(STR, doc=_NAME_DOC),
             "num_success": Arg(INT, required=True, doc="successes to reach, -1 for forever"),
+            "within_tick": Arg(
+                BOOL,
+                default=False,
+                doc="run a child that succeeded again in the same tick (as BT.CPP's Repeat "
+                "runs a synchronous child); false: on the next tick (py_trees' Repeat)",
+            ),
         },
         _build_repeat,
         _check_repeat,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from bt_blind.behaviour import StepTree
 from bt_blind.errors import Location
 from bt_blind.registry import RegistryError
 from bt_blind.treefile.common import (
@@ -282,6 +283,8 @@ class NodeReader:
                 self.record_key(absk, decl.type, loc, f"{section} '{port}' of {bname}")
         if not ok:
             return None
+        if issubclass(cls, StepTree):
+            return self.steps_node(cls, params_obj, ports_written, name, scope, y)
         frozen_ports = dict(resolved)
 
         def make(n: str, kids: list[Behaviour], _c: Any = cls, _p: Any = params_obj) -> Behaviour:

@@ -99,8 +99,18 @@ class ParamsReader:
         overrides: Mapping[str, Any] | None,
         instance_loc: Location | None,
         doc: YNode,
+        declared: Mapping[str, ParamDecl] | None = None,
     ) -> None:
-        decls: dict[str, ParamDecl] = {}
+        """Read a file's param declarations (or take ``declared``: a steps file's) and set
+        their values: defaults, ``--set`` overrides, an including node's values."""
+        decls: dict[str, ParamDecl] = dict(declared or {})
+        if declared is not None and y is not None:
+            self.error(
+                "a steps file takes its params from the behaviour it is the steps of; "
+                "remove 'params:'",
+                doc.key_loc("params"),
+            )
+            y = None
         if y is not None and not (y.kind == "scalar" and y.value is None):
             if y.kind != "map":
                 self.error(
