@@ -12,7 +12,13 @@ from dataclasses import dataclass
 from typing import Literal
 
 from behaviours.carry import EMPTY_TICKS, SPOT_TRIES, LostGrip
-from behaviours.drop_steps import CarryMoveParams, PlanCarryParams, ReleaseInBasketParams
+from behaviours.drop_steps import (
+    CarryMoveParams,
+    CheckReleased,
+    PlanCarry,
+    PlanCarryParams,
+    ReleaseInBasketParams,
+)
 from behaviours.drop_upright import (
     LowerIntoBasketParams,
     MoveOverSpotParams,
@@ -20,7 +26,7 @@ from behaviours.drop_upright import (
     SwingToBasketParams,
     ZeroOverSpotParams,
 )
-from bt_blind.behaviour import Port, StepTree, param_of
+from bt_blind.behaviour import StepTree, param_of
 
 __all__ = ["DropInBin", "DropInBinParams", "LostGrip", "EMPTY_TICKS", "SPOT_TRIES"]
 
@@ -75,12 +81,5 @@ class DropInBin(StepTree):
     Params = DropInBinParams
     NEEDS = ("arm", "gripper")
     STEPS = "steps/drop_in_bin"
-    INPUTS = {
-        "grasp_depth": Port(
-            "float",
-            "Optional: the held object's size along the grasp's approach (m; GraspResult's, "
-            "from the fitted outline). With it the object's footprint in the basket is a "
-            "rectangle (this by the jaw width), not a disc.",
-        ),
-    }
-    OUTPUTS = {"basket": Port("Basket", "What the run has binned so far.", key="/basket")}
+    INPUTS = PlanCarry.INPUTS
+    OUTPUTS = CheckReleased.OUTPUTS

@@ -30,9 +30,8 @@ from behaviours.legs import (
     TRANSIT_SPEED,
     Leg,
     LegOutcome,
-    LegRunner,
 )
-from behaviours.motion import DrivesArm
+from behaviours.motion import MovingBehaviour
 from bt_blind.behaviour import BlindBehaviour, Port, Status, param
 from bt_blind.events import EventKind
 from hardware.interfaces import rotation_matrix
@@ -78,31 +77,35 @@ class CarryMoveParams:
     accel: float = param(TRANSIT_ACCEL, "Carry acceleration (m/s^2).")
 
 
-class CarryMotion(DrivesArm):
-    """A carry step that runs legs; :meth:`ended` reads their outcome."""
+class CarryMotion(MovingBehaviour):
+    """A carry step that runs legs for the carry in progress; :meth:`ended` reads how they
+    ended."""
 
     NEEDS = ("arm", "gripper")
     INPUTS = {"carry": CARRY_PORT}
 
-    def initialise(self) -> None:
-        """Plan this step's legs."""
-        self.runner: LegRunner | None = None
+    def plan(self) -> list[Leg] | str:
+        """This step's legs for the carry."""
         self.carry = carry_of(self)
-        if self.carry is not None:
-            self.runner = self.run_legs(self.legs(self.carry))
+        if self.carry is None:
+            return "no carry planned (PlanCarry runs first)"
+        return self.legs(self.carry)
 
     def legs(self, c: CarryState) -> list[Leg]:
         """The legs of this step."""
         raise NotImplementedError
 
-    def update(self) -> Status:
-        """Poll the legs."""
-        if self.runner is None or self.carry is None:
-            return no_carry(self)
-        r = self.runner.poll()
-        if r is LegOutcome.RUNNING:
-            return Status.RUNNING
-        return self.ended(r, self.carry)
+    def on_done(self) -> Status:
+        """The legs are done."""
+        return self.ended(LegOutcome.DONE, self.carry)
+
+    def on_guarded(self) -> Status:
+        """The grip's guard (or the lowering's F/T) fired."""
+        return self.ended(LegOutcome.GUARDED, self.carry)
+
+    def on_error(self) -> Status:
+        """A leg could not run."""
+        return self.ended(LegOutcome.ERROR, self.carry)
 
     def ended(self, r: LegOutcome, c: CarryState) -> Status:
         """SUCCESS when done; the object lost or a leg refused: FAILURE with the reason."""

@@ -16,7 +16,13 @@ from behaviours.drop_in_bin import DropInBin
 from behaviours.drop_steps import BEHAVIOURS as DROP_STEPS
 from behaviours.drop_upright import BEHAVIOURS as UPRIGHT_STEPS
 from behaviours.lattice_grasp import BEHAVIOURS as LATTICE_STEPS
-from behaviours.lattice_grasp import MinWidthParams, NextLatticePoseParams, PlanGraspLatticeParams
+from behaviours.lattice_grasp import (
+    GraspLatticeResult,
+    MinWidthParams,
+    NextLatticePoseParams,
+    PlanGraspLattice,
+    PlanGraspLatticeParams,
+)
 from behaviours.lattice_motions import BEHAVIOURS as LATTICE_MOTIONS
 from behaviours.lattice_motions import (
     ApproachGraspParams,
@@ -24,7 +30,7 @@ from behaviours.lattice_motions import (
     LiftGraspParams,
     ToPreGraspParams,
 )
-from bt_blind.behaviour import Port, StepTree, param_of
+from bt_blind.behaviour import StepTree, param_of
 
 __all__ = ["TryGraspLattice", "TryGraspLatticeParams", "BEHAVIOURS"]
 
@@ -71,15 +77,8 @@ class TryGraspLattice(StepTree):
     Params = TryGraspLatticeParams
     NEEDS = ("arm", "gripper")
     STEPS = "steps/try_grasp_lattice"
-    INPUTS = {
-        "center": Port("Point2", "Estimated object centre (x, y)."),
-        "approach": Port("Vector2", "Initial approach direction (v2)."),
-        "grasp_z": Port("float", "Grasp height (m)."),
-    }
-    OUTPUTS = {
-        "grasp_pose": Port("Pose", "The TCP pose of the successful grasp."),
-        "grasp_attempts": Port("int", "How many poses were tried (skipped ones not counted)."),
-    }
+    INPUTS = PlanGraspLattice.INPUTS
+    OUTPUTS = GraspLatticeResult.OUTPUTS
 
 
 #: The entry point ``grasp`` registers the lattice and the drop (its own module), and their

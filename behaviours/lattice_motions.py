@@ -9,8 +9,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from behaviours.lattice_grasp import LATTICE_PORT, LatticeGrasp, LatticePose, lattice_of
-from behaviours.legs import TRANSIT_ACCEL, TRANSIT_SPEED, Leg, LegOutcome, LegRole, jaws_leg
-from behaviours.motion import DrivesArm
+from behaviours.legs import TRANSIT_ACCEL, TRANSIT_SPEED, Leg, LegRole, jaws_leg
+from behaviours.motion import MovingBehaviour
 from bt_blind.behaviour import Status, param
 from bt_blind.events import EventKind
 
@@ -32,32 +32,31 @@ class LatticeMoveParams:
     accel: float = param(TRANSIT_ACCEL, "Acceleration (m/s^2).")
 
 
-class _LatticeMotion(DrivesArm):
-    """A lattice step that runs legs for the pose in progress."""
+class LatticeMotion(MovingBehaviour):
+    """A lattice step that runs legs for the pose in progress: SUCCESS when they are done;
+    FAILURE when one could not run, said in an ``info`` event (the tree backs out or skips
+    the pose)."""
 
     NEEDS = ("arm",)
     INPUTS = {"lattice": LATTICE_PORT}
 
-    def initialise(self) -> None:
-        """Plan this step's legs."""
-        self.runner = None
+    def plan(self) -> list[Leg] | str:
+        """This step's legs for the pose in progress."""
         self.state = lattice_of(self)
-        if self.state is not None and self.state.pose is not None:
-            self.runner = self.run_legs(self.legs(self.state, self.state.pose))
+        if self.state is None or self.state.pose is None:
+            return "no lattice pose in progress"
+        return self.legs(self.state, self.state.pose)
 
     def legs(self, s: LatticeGrasp, pose: LatticePose) -> list[Leg]:
         """The legs of this step."""
         raise NotImplementedError
 
-    def update(self) -> Status:
-        """SUCCESS when the legs are done; FAILURE when one could not run (said in ``info``)."""
-        if self.runner is None:
-            return self.fail("no lattice pose in progress")
-        r = self.runner.poll()
-        if r is LegOutcome.RUNNING:
-            return Status.RUNNING
-        if r is LegOutcome.DONE:
-            return Status.SUCCESS
+    def on_guarded(self) -> Status:
+        """No lattice leg has a guard; as a refusal if one had."""
+        return self.on_error()
+
+    def on_error(self) -> Status:
+        """Said in ``info``; FAILURE."""
         reason = f"grasp attempt {self.state.index + 1}: {self.runner.error or 'stopped'}"
         self.emit(EventKind.INFO, reason)
         self.feedback_message = reason
@@ -71,7 +70,7 @@ class ToPreGraspParams(LatticeMoveParams):
     clearance: float = param(0.12, "Reorient this far above the grasp height (m).")
 
 
-class ToPreGrasp(_LatticeMotion):
+class ToPreGrasp(LatticeMotion):
     """To the pre-grasp at grasp height: from the probe (or after a refusal) first up by
     ``clearance`` and over it high, so the reorientation happens above the objects."""
 
@@ -107,7 +106,7 @@ class LatticeJawsParams:
     force: float = param(60.0, "Grip force (N).")
 
 
-class LatticeJaws(_LatticeMotion):
+class LatticeJaws(LatticeMotion):
     """Open the jaws fully (or close them) and wait until they stop."""
 
     NAME = "LatticeJaws"
@@ -128,7 +127,7 @@ class ApproachGraspParams(LatticeMoveParams):
     speed: float = param(0.08, "Speed of the final approach (m/s).")
 
 
-class ApproachGrasp(_LatticeMotion):
+class ApproachGrasp(LatticeMotion):
     """Along the approach from the pre-grasp to the grasp pose, slowly."""
 
     NAME = "ApproachGrasp"
@@ -146,7 +145,7 @@ class LiftGraspParams(LatticeMoveParams):
     lift: float = param(0.08, "Lift after closing, to confirm the object comes along (m).")
 
 
-class LiftGrasp(_LatticeMotion):
+class LiftGrasp(LatticeMotion):
     """Up by ``lift`` with the jaws closed, to see that the object comes along."""
 
     NAME = "LiftGrasp"
@@ -167,7 +166,7 @@ class BackOutGraspParams(LatticeMoveParams):
     force: float = param(60.0, "Force for opening (N).")
 
 
-class BackOutGrasp(_LatticeMotion):
+class BackOutGrasp(LatticeMotion):
     """After a failed attempt: open, and back out along the approach at grasp height."""
 
     NAME = "BackOutGrasp"

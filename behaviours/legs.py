@@ -32,6 +32,7 @@ __all__ = [
     "LegRunner",
     "gripper_idle",
     "jaws_leg",
+    "PROBE_JAW_FORCE",
     "zeroed_at_rest",
 ]
 
@@ -117,6 +118,10 @@ def action_leg(
     """A leg that runs ``action`` and waits (``dwell`` seconds, then until ``until()``)."""
     return Leg(None, label=label, action=action, until=until, dwell=dwell, timeout=timeout)
 
+
+#: Force (N) of the jaw moves that shape the probe before a scan (closed to a finger pair,
+#: or opened so the leading finger probes): no grip, only the fingers' own travel.
+PROBE_JAW_FORCE = 40.0
 
 #: Least wait of a jaw motion (rig s) before its end is read from the gripper's busy flag.
 JAW_DWELL = 0.05

@@ -16,13 +16,17 @@ import numpy as np
 
 from behaviours import geometry as geo
 from behaviours.scan_line import BEHAVIOURS as SCAN_LINE
-from behaviours.scan_line import ScanHeightParams, ScanLineParams, ScanProgress
+from behaviours.scan_line import SCAN_PORT, ScanHeightParams, ScanLineParams, ScanProgress
 from behaviours.scan_steps import BEHAVIOURS as SCAN_STEPS
 from behaviours.scan_steps import (
     BackOffFromContactParams,
     NextScanLineParams,
+    OrthogonalResult,
+    PlanOrthogonalScan,
     PlanOrthogonalScanParams,
+    PlanScanLines,
     PlanScanLinesParams,
+    ScanResult,
 )
 from bt_blind.behaviour import BlindBehaviour, Port, Status, StepTree, param, param_of
 from bt_blind.events import EventKind
@@ -90,14 +94,8 @@ class LinearScanFT(StepTree):
     Params = LinearScanParams
     NEEDS = ("arm", "ft")
     STEPS = "steps/linear_scan_ft"
-    INPUTS = {"footprint": Port("Footprint", "The contacting pad's inflated footprint.")}
-    OUTPUTS = {
-        "p1": Port("Point2", "TCP (x, y) at the first contact."),
-        "v1": Port("Vector2", "Scan direction at the first contact."),
-        "probe_z": Port("float", "Height the probe scanned at (m)."),
-        "scan_line": Port("any", "The scan line of the contact (for the orthogonal probe)."),
-        "scan_state": Port("ScanProgress", "Progress per footprint: which line comes next."),
-    }
+    INPUTS = PlanScanLines.INPUTS
+    OUTPUTS = {**ScanResult.OUTPUTS, "scan_state": SCAN_PORT}
 
 
 @dataclass(frozen=True)
@@ -123,16 +121,8 @@ class OrthogonalProbe(StepTree):
     Params = OrthogonalProbeParams
     NEEDS = ("arm", "ft")
     STEPS = "steps/orthogonal_probe"
-    INPUTS = {
-        "footprint": Port("Footprint", "The contacting pad's inflated footprint."),
-        "p1": Port("Point2", "First contact (x, y)."),
-        "v1": Port("Vector2", "First scan direction."),
-        "probe_z": Port("float", "Probe height (m)."),
-    }
-    OUTPUTS = {
-        "p2": Port("Point2", "TCP (x, y) at the orthogonal contact."),
-        "v2": Port("Vector2", "Orthogonal scan direction (the grasp's approach)."),
-    }
+    INPUTS = PlanOrthogonalScan.INPUTS
+    OUTPUTS = OrthogonalResult.OUTPUTS
 
 
 @dataclass(frozen=True)

@@ -30,7 +30,16 @@ from behaviours import geometry as geo
 from behaviours import probe_plan as pp
 from behaviours import shape_fit as sf
 from behaviours.force_watch import PushCusum, RestNoise, ScanTare, paced_speed, rest_count
-from behaviours.legs import TRANSIT_ACCEL, Leg, LegOutcome, LegRole, LegRunner, action_leg
+from behaviours.legs import (
+    PROBE_JAW_FORCE,
+    TRANSIT_ACCEL,
+    Leg,
+    LegOutcome,
+    LegRole,
+    LegRunner,
+    action_leg,
+    jaws_leg,
+)
 from behaviours.motion import DrivesArm, MovingBehaviour
 from behaviours.probe_plan import ProbeKind
 from behaviours.run_memory import MEMORY_PORT, memory_of
@@ -327,14 +336,7 @@ class ProbeLine(DrivesArm):
             # Jaws open along the move: the leading finger is the probe. Its face meets
             # the object low down, before the gripper body (which would push a tall,
             # light object over near its top).
-            legs.append(
-                action_leg(
-                    lambda: grip.move(grip.max_width, 40.0),
-                    "open jaws",
-                    until=lambda: not grip.state().busy,
-                    dwell=0.05,
-                )
-            )
+            legs.append(jaws_leg(grip, float(grip.max_width), PROBE_JAW_FORCE, "open jaws"))
         legs += [
             *self._zero_legs(),
             Leg(

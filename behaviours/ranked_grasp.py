@@ -27,7 +27,7 @@ from behaviours.legs import (
     LegOutcome,
     LegRole,
     LegRunner,
-    action_leg,
+    jaws_leg,
     zeroed_at_rest,
 )
 from behaviours.motion import DrivesArm
@@ -233,12 +233,7 @@ class _AttemptStep(DrivesArm):
         """Open the jaws fully or close them, until they stop."""
         g = self.rig.gripper
         width = float(g.max_width) if to_open else 0.0
-        return action_leg(
-            lambda: g.move(width, force),
-            "open" if to_open else "close",
-            until=lambda: not g.state().busy,
-            dwell=0.05,
-        )
+        return jaws_leg(g, width, force, "open" if to_open else "close")
 
     def update(self) -> Status:
         """Poll the legs; the outcome goes to :meth:`ended`."""

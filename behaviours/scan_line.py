@@ -13,8 +13,8 @@ from enum import Enum
 from typing import Any
 
 from behaviours import geometry as geo
-from behaviours.legs import Leg, LegOutcome, LegRole, LegRunner, action_leg, jaws_leg
-from behaviours.motion import DrivesArm
+from behaviours.legs import PROBE_JAW_FORCE, Leg, LegRole, action_leg, jaws_leg
+from behaviours.motion import MovingBehaviour
 from bt_blind.behaviour import BlindBehaviour, Port, Status, param
 from hardware.interfaces import Footprint, Pose
 
@@ -31,9 +31,6 @@ __all__ = [
     "ScanAlongLine",
     "BEHAVIOURS",
 ]
-
-#: Force (N) the jaws close with before a scan: the finger pair is then a compact probe.
-PROBE_JAW_FORCE = 40.0
 
 
 class LineOutcome(Enum):
@@ -221,7 +218,7 @@ def line_legs(
     return legs
 
 
-class ScanAlongLine(DrivesArm):
+class ScanAlongLine(MovingBehaviour):
     """One scan line (Alg. 1's ScanWithContactDetection): over its start, zero the F/T,
     down to the probe height, scan to its end. SUCCESS on a lateral contact, with the pose
     in ``scan_state``; FAILURE, quietly, otherwise (the outcome says why)."""
@@ -231,37 +228,35 @@ class ScanAlongLine(DrivesArm):
     NEEDS = ("arm", "ft")
     OUTPUTS = {"scan_state": SCAN_PORT}
 
-    def initialise(self) -> None:
-        """Plan the line's legs."""
-        self.runner: LegRunner | None = None
-        self.state = scan_of(self)
-        if self.state is not None and self.state.line is not None:
-            s = self.state
-            self.runner = self.run_legs(
-                line_legs(self.rig, self.params, s.line, s.probe_z, s.transit_z)
-            )
+    def plan(self) -> list[Leg] | str:
+        """The line's legs."""
+        s = self.state = scan_of(self)
+        if s is None or s.line is None:
+            return "no scan line in progress"
+        return line_legs(self.rig, self.params, s.line, s.probe_z, s.transit_z)
 
-    def update(self) -> Status:
-        """Run the line; record how it ended."""
-        s = self.state
-        if self.runner is None or s is None:
-            return self.fail("no scan line in progress")
-        r = self.runner.poll()
-        if r is LegOutcome.RUNNING:
-            return Status.RUNNING
-        leg = self.runner.guard_leg
-        if r is LegOutcome.GUARDED and leg is not None and leg.role is LegRole.SCAN:
+    def _ended(self, outcome: LineOutcome) -> Status:
+        self.state.outcome = outcome
+        self.feedback_message = outcome.value
+        return Status.FAILURE
+
+    def on_done(self) -> Status:
+        """The whole line without a contact."""
+        return self._ended(LineOutcome.NO_CONTACT)
+
+    def on_guarded(self) -> Status:
+        """The scan's guard: a contact; the descent's: it landed on something."""
+        s, leg = self.state, self.runner.guard_leg
+        if leg is not None and leg.role is LegRole.SCAN:
             s.outcome, s.contact = LineOutcome.CONTACT, self.runner.guard_pose
             s.contact_force = float(self.rig.ft.wrench().lateral_force)
             return Status.SUCCESS
-        if r is LegOutcome.GUARDED:
-            s.outcome = LineOutcome.LANDED
-        elif r is LegOutcome.ERROR:
-            s.outcome, s.error = LineOutcome.REFUSED, self.runner.error
-        else:
-            s.outcome = LineOutcome.NO_CONTACT
-        self.feedback_message = s.outcome.value
-        return Status.FAILURE
+        return self._ended(LineOutcome.LANDED)
+
+    def on_error(self) -> Status:
+        """A leg refused (unreachable, the safety layer)."""
+        self.state.error = self.runner.error
+        return self._ended(LineOutcome.REFUSED)
 
 
 BEHAVIOURS = [ScanAlongLine]

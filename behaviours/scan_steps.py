@@ -20,8 +20,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from behaviours import geometry as geo
-from behaviours.legs import Leg, LegOutcome, LegRunner
-from behaviours.motion import DrivesArm
+from behaviours.legs import Leg
+from behaviours.motion import MovingBehaviour
 from behaviours.scan_line import (
     SCAN_PORT,
     LineOutcome,
@@ -264,7 +264,7 @@ class BackOffFromContactParams:
     accel: float = param(0.5, "Acceleration (m/s^2).")
 
 
-class BackOffFromContact(DrivesArm):
+class BackOffFromContact(MovingBehaviour):
     """Back off from the contact against ``v1`` at the probe height, before rising away."""
 
     NAME = "BackOffFromContact"
@@ -272,30 +272,20 @@ class BackOffFromContact(DrivesArm):
     NEEDS = ("arm",)
     INPUTS = {"v1": Port("Vector2", "First scan direction.")}
 
-    def initialise(self) -> None:
-        """Plan the one line."""
-        self.runner: LegRunner | None = None
+    def plan(self) -> list[Leg] | str:
+        """The one line."""
         try:
             v1 = geo.unit(self.read("v1"))
         except (KeyError, ValueError, TypeError):
-            return
+            return "missing or bad input for the orthogonal probe (v1)"
         p = self.params
         here = self.rig.arm.tcp_pose()
         back = here.xyz[:2] - v1 * p.backoff
-        leg = Leg(
-            here.with_position((back[0], back[1], here.xyz[2])), p.speed, p.accel, label="back off"
-        )
-        self.runner = self.run_legs([leg])
+        target = here.with_position((back[0], back[1], here.xyz[2]))
+        return [Leg(target, p.speed, p.accel, label="back off")]
 
-    def update(self) -> Status:
-        """Run it."""
-        if self.runner is None:
-            return self.fail("missing or bad input for the orthogonal probe (v1)")
-        r = self.runner.poll()
-        if r is LegOutcome.RUNNING:
-            return Status.RUNNING
-        if r is LegOutcome.DONE:
-            return Status.SUCCESS
+    def on_error(self) -> Status:
+        """Refused: Alg. 1 discards p1."""
         return self.fail(f"orthogonal probe: {self.runner.error}; p1 discarded")
 
 

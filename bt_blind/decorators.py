@@ -43,6 +43,8 @@ class RepeatWithinTick(py_trees.decorators.Repeat):
         for _ in range(MAX_REPEATS_PER_TICK):
             yield from self.decorated.tick()
             new_status = self.update()
+            if new_status not in list(Status):  # as py_trees' Decorator.tick
+                new_status = Status.INVALID
             if new_status != Status.RUNNING or self.decorated.status != Status.SUCCESS:
                 break
         if new_status != Status.RUNNING:
