@@ -24,7 +24,7 @@ import numpy as np
 from behaviours import geometry as geo
 from behaviours import shape_fit as sf
 from behaviours.free_space import FreeSpace
-from behaviours.sweep import DescendParams, DescendUntilSkinContact
+from behaviours.sweep import SWEEP_PORT, DescendParams, DescendUntilSkinContact, SweepProgress
 from bt_blind.behaviour import BlindBehaviour, Port, Status, param
 from bt_blind.events import EventKind
 from hardware.interfaces import Footprint
@@ -127,7 +127,7 @@ class DescendRecorded(DescendUntilSkinContact):
 
     NAME = "DescendRecorded"
     Params = DescendRecordedParams
-    INPUTS = {"sweep_state": Port("any", "SweepStep's progress (which position this is).")}
+    INPUTS = {"sweep_state": SWEEP_PORT}
     OUTPUTS = {**DescendUntilSkinContact.OUTPUTS, "plus_memory": MEMORY_PORT}
 
     def on_guarded(self) -> Status:
@@ -140,7 +140,7 @@ class DescendRecorded(DescendUntilSkinContact):
         fp = self.read("footprint")
         rect = geo.Rect.from_corners(fp.corners)
         st = self.read("sweep_state", None)
-        pos = st.get("index") if isinstance(st, dict) else None
+        pos = st.index if isinstance(st, SweepProgress) else None
         here = [c for c in mem.contacts if c.get("position") == pos and pos is not None]
         mem.contacts.append(
             {"t": self.now(), "pad": fp.pad, "rect": rect, "min_z": fp.min_z, "position": pos}

@@ -21,6 +21,8 @@ from bt_blind.events import EventKind
 from hardware.interfaces import Footprint
 
 __all__ = [
+    "SweepProgress",
+    "SWEEP_PORT",
     "SweepStep",
     "SweepDone",
     "DescendUntilSkinContact",
@@ -135,6 +137,26 @@ class SweepStepParams:
     accel: float = param(1.5, "Joint acceleration (rad/s^2).")
 
 
+@dataclass
+class SweepProgress:
+    """Where the sweep is: its positions' pan angles (rad; None until planned), the index of
+    the position the arm is at (-1 before the first) and the pan step (rad; None until
+    derived from the pad footprints)."""
+
+    index: int = -1
+    pans: list[float] | None = None
+    step: float | None = None
+
+    def blackboard_view(self) -> dict[str, object]:
+        """What the viewer and the tick log show of it."""
+        n = None if self.pans is None else len(self.pans)
+        return {"position": self.index + 1, "of": n}
+
+
+#: The sweep's progress, kept between its steps.
+SWEEP_PORT = Port("SweepProgress", "Sweep progress: pans, index (kept between steps).")
+
+
 class SweepStep(MovingBehaviour):
     """The next lateral step of the rough scan, the arm stretched forward and raised.
 
@@ -156,7 +178,7 @@ class SweepStep(MovingBehaviour):
     NAME = "SweepStep"
     Params = SweepStepParams
     OUTPUTS = {
-        "sweep_state": Port("any", "Sweep progress: pans, index (kept between steps)."),
+        "sweep_state": SWEEP_PORT,
         "sweep_pose": Port("Pose", "The TCP pose of the current sweep position."),
         "sweep_q": Port("list", "The joint angles of the current sweep position."),
         "sweep_done": Port("bool", "True once the end position has been visited."),
@@ -165,14 +187,14 @@ class SweepStep(MovingBehaviour):
     def setup(self, **kwargs: Any) -> None:
         """A fresh sweep for every run (the blackboard outlives runs in one process)."""
         super().setup(**kwargs)
-        self._own_state: dict[str, Any] | None = None
+        self._own_state: SweepProgress | None = None
 
-    def _state(self) -> dict[str, Any]:
+    def _state(self) -> SweepProgress:
         # The sweep's progress is the state object this behaviour made in this run; any
         # other value on the key (a previous run's) starts the sweep afresh.
         st = self.read("sweep_state", None)
         if st is None or st is not getattr(self, "_own_state", None):
-            st = {"index": -1, "pans": None, "step": None}
+            st = SweepProgress()
             self._own_state = st
             self.write("sweep_state", st)
             self.write("sweep_done", False)
@@ -199,21 +221,21 @@ class SweepStep(MovingBehaviour):
         lo, hi = self._range()
         if hi < lo:
             return f"sweep range out of order (pan_min_deg {self.params.pan_min_deg} > pan_max_deg {self.params.pan_max_deg})"
-        if st["pans"] is None:
+        if st.pans is None:
             if self.params.step_deg is not None:
                 if self.params.step_deg <= 0:
                     return f"sweep step must be positive (got {self.params.step_deg} deg)"
-                st["step"] = math.radians(self.params.step_deg)
-                st["pans"] = self._pans(st["step"])
+                st.step = math.radians(self.params.step_deg)
+                st.pans = self._pans(st.step)
             else:
-                st["pans"] = [lo if self.params.direction == "right_to_left" else hi]
-        nxt = st["index"] + 1
-        if nxt >= len(st["pans"]):
+                st.pans = [lo if self.params.direction == "right_to_left" else hi]
+        nxt = st.index + 1
+        if nxt >= len(st.pans):
             self.done_now = True
             return []
         self.target_index = nxt
         p = self.params
-        q = self._q(st["pans"][nxt])
+        q = self._q(st.pans[nxt])
         return [Leg(self.tcp(), p.speed, p.accel, label="sweep step", joints=q)]
 
     def update(self) -> Status:
@@ -227,21 +249,21 @@ class SweepStep(MovingBehaviour):
     def on_done(self) -> Status:
         """Arrived: record the index, derive the step on the first arrival if needed."""
         st = self._state()
-        st["index"] = self.target_index
-        if st["step"] is None:
-            step = self._derived_step(st["pans"][0])
-            st["step"] = step
-            st["pans"] = self._pans(step)
+        st.index = self.target_index
+        if st.step is None:
+            step = self._derived_step(st.pans[0])
+            st.step = step
+            st.pans = self._pans(step)
             self.emit(
                 EventKind.INFO,
-                f"sweep step {math.degrees(step):.1f} deg ({len(st['pans'])} positions) "
+                f"sweep step {math.degrees(step):.1f} deg ({len(st.pans)} positions) "
                 "derived from the pad footprints",
                 step_deg=math.degrees(step),
             )
         self.write("sweep_state", st)
         self.write("sweep_pose", self.tcp())
         self.write("sweep_q", [float(v) for v in self.rig.arm.joint_positions()])
-        self.feedback_message = f"sweep position {st['index'] + 1}/{len(st['pans'])}"
+        self.feedback_message = f"sweep position {st.index + 1}/{len(st.pans)}"
         return Status.SUCCESS
 
     def _derived_step(self, pan: float) -> float:
