@@ -168,47 +168,72 @@ class _Parser:
 
     # ------------------------------------------------------------------ parts
 
+    def collect(self, fn: Any, *args: Any, default: Any = None) -> Any:
+        """``fn(*args)``; its mistake, if any, is kept (``self.errors``) and ``default``
+        returned, so one pass over the file reports the mistake of every part."""
+        try:
+            return fn(*args)
+        except UsageError as e:
+            self.errors.append(e)
+            return default
+
     def parse(self) -> Campaign:
-        """The campaign of the whole file."""
+        """The campaign of the whole file; UsageError naming every part's mistake."""
         root = self.doc.root
         if root is None:
             raise UsageError(f"{self.path}:1:1: the campaign file is empty")
         top = self.mapping(root, "the campaign", _TOP_KEYS)
-        name = self.text(top["name"][1], "name") if "name" in top else Path(self.path).stem
-        description = (
-            self.text(top["description"][1], "description")
-            if "description" in top
-            else f"campaign file {self.path}"
-        )
+        self.errors: list[UsageError] = []
+        name = Path(self.path).stem
+        if "name" in top:
+            name = self.collect(self.text, top["name"][1], "name", default=name)
+        description = f"campaign file {self.path}"
+        if "description" in top:
+            description = self.collect(
+                self.text, top["description"][1], "description", default=description
+            )
+        trees: list[tuple[str, str]] | None = None
         if "tree" in top and "trees" in top:
-            raise self.fail(top["trees"][0], "give either 'tree' or 'trees', not both")
-        trees = self.trees(top)
-        reps = self.integer(top["reps"][1], "reps", 1) if "reps" in top else 1
-        seed = self.integer(top["seed"][1], "seed", 0) if "seed" in top else 0
-        max_time = (
-            self.number(top["max_time"][1], "max_time", 1e-9)
-            if "max_time" in top
-            else RUN_TIME_LIMIT_S
-        )
-        faults = self.faults(top["faults"][1]) if "faults" in top else {}
+            self.errors.append(
+                self.fail(top["trees"][0], "give either 'tree' or 'trees', not both")
+            )
+        else:
+            trees = self.collect(self.trees, top)
+        reps = self.collect(self.integer, top["reps"][1], "reps", 1) if "reps" in top else 1
+        seed = self.collect(self.integer, top["seed"][1], "seed", 0) if "seed" in top else 0
+        max_time = RUN_TIME_LIMIT_S
+        if "max_time" in top:
+            max_time = self.collect(self.number, top["max_time"][1], "max_time", 1e-9)
+        faults = self.collect(self.faults, top["faults"][1], default={}) if "faults" in top else {}
+        before = len(self.errors)
         configs: list[tuple[yaml.Node, Config]] = []
         if "scenes" in top:
-            configs += self.scenes(top["scenes"][1])
-        if "grid" in top:
-            for g in self.items(top["grid"][1]):
-                configs += self.grid(g)
-        if "permutations" in top:
-            for g in self.items(top["permutations"][1]):
-                configs += self.permutations(g)
+            configs += self.collect(self.scenes, top["scenes"][1], default=[])
+        for key, read in (("grid", self.grid), ("permutations", self.permutations)):
+            if key in top:
+                for g in self.collect(self.items, top[key][1], default=[]):
+                    configs += self.collect(read, g, default=[])
         if "sweep" in top:
-            configs += self.sweep(top["sweep"][1])
-        if not configs:
-            raise self.fail(
-                root,
-                "the campaign has no configurations: give 'scenes', 'grid', 'permutations' or 'sweep'",
+            configs += self.collect(self.sweep, top["sweep"][1], default=[])
+        if not configs and len(self.errors) == before:
+            self.errors.append(
+                self.fail(
+                    root,
+                    "the campaign has no configurations: give 'scenes', 'grid', "
+                    "'permutations' or 'sweep'",
+                )
             )
-        expanded = self.under_trees(configs, trees)
-        overrides = self.params(top["params"][1], trees) if "params" in top else {}
+        expanded: list[Config] = []
+        overrides: dict[str, str] = {}
+        if trees is not None:
+            expanded = self.collect(self.under_trees, configs, trees, default=[])
+            if "params" in top:
+                overrides = self.collect(self.params, top["params"][1], trees, default={})
+        if len(self.errors) == 1:
+            raise self.errors[0]
+        if self.errors:
+            raise UsageError("\n".join(str(e) for e in self.errors))
+        assert trees is not None
         return Campaign(
             name=name,
             description=description,
@@ -298,7 +323,9 @@ class _Parser:
             raise self.fail(node, "scenes must be a list of scene files or scene mappings")
         out: list[tuple[yaml.Node, Config]] = []
         for i, item in enumerate(node.value, start=1):
-            scene = self.scene_at(item, f"scene {i}", "a scene entry")
+            scene = self.collect(self.scene_at, item, f"scene {i}", "a scene entry")
+            if scene is None:
+                continue
             defaults = Scene().to_dict()
             settings = {
                 k: v

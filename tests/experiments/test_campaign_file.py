@@ -311,3 +311,27 @@ def test_the_tuning_and_held_out_scenes_are_the_scripts_draws_with_different_see
     places = [{c.objects[0].to_json()["xy"].__repr__() for c in CAMPAIGNS[n].configs()}
               for n in ("heldout", "tuning")]  # fmt: skip
     assert not places[0] & places[1]
+
+
+def test_every_part_of_a_file_reports_its_mistake_at_once(tmp_path):
+    # A misspelt tree, a scene's object turned past a full turn and a grid's unknown
+    # object: three mistakes, three located lines, in the order of the file.
+    text = (
+        "tree: clear_tabel\n"
+        "scenes:\n"
+        "  - {objects: [{type: can, xy: [0, 0.6], yaw_deg: 400}]}\n"
+        "  - {objects: [], frcition: 1}\n"
+        "grid: {object: cann, x: 0, y: 0.6}\n"
+    )
+    path = _write(tmp_path, text, "bad.yaml")
+    with pytest.raises(UsageError) as e:
+        load_campaign_file(path)
+    lines = str(e.value).splitlines()
+    assert [line.split(": ", 1)[0] for line in lines] == [
+        f"{path}:1:7",
+        f"{path}:3:51",
+        f"{path}:4:19",
+        f"{path}:5:16",
+    ], lines
+    assert "did you mean 'clear_table'" in lines[0] and "did you mean 'friction'" in lines[2]
+    assert "did you mean 'can'" in lines[3]
