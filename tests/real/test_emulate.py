@@ -26,7 +26,10 @@ from tests.real.emulators import emulated_config as _config  # noqa: E402
 ROOT = Path(__file__).resolve().parents[2]
 
 #: The emulated rigs run one at a time; each test waits for its turn in its setup.
-pytestmark = pytest.mark.usefixtures("emulated_rig_slot")
+# The rig slot is taken in setup, and the wait for it counts in the test's timeout: with one
+# emulated rig at a time a test may queue behind the whole chain of the others' real-time
+# runs (about 370 s here), so these tests get 900 s, not the suite's 300 s.
+pytestmark = [pytest.mark.usefixtures("emulated_rig_slot"), pytest.mark.timeout(900)]
 
 
 def _check_rig(config: Path, *extra: str) -> tuple[int, dict]:
