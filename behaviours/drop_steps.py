@@ -53,8 +53,7 @@ BASKET_PORT = Port("Basket", "What the run has binned so far.", key="/basket")
 
 def carry_of(b: BlindBehaviour) -> CarryState | None:
     """The carry on the behaviour's ``carry`` port (None if there is none)."""
-    s = b.read("carry", None)
-    return s if isinstance(s, CarryState) else None
+    return b.read_as("carry", CarryState)
 
 
 def upright_refused(b: BlindBehaviour, error: str | None) -> Status:

@@ -147,8 +147,7 @@ LATTICE_PORT = Port("LatticeGrasp", "The grasp lattice in progress (PlanGraspLat
 
 def lattice_of(b: BlindBehaviour) -> LatticeGrasp | None:
     """The lattice on the behaviour's ``lattice`` port (None if there is none)."""
-    s = b.read("lattice", None)
-    return s if isinstance(s, LatticeGrasp) else None
+    return b.read_as("lattice", LatticeGrasp)
 
 
 # --------------------------------------------------------------------------- decisions

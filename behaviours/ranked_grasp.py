@@ -63,8 +63,7 @@ SESSION_PORT = Port(
 
 def session_of(b: BlindBehaviour) -> gp.GraspSession | None:
     """The grasp session on the behaviour's ``grasp`` port (None if there is none)."""
-    s = b.read("grasp", None)
-    return s if isinstance(s, gp.GraspSession) else None
+    return b.read_as("grasp", gp.GraspSession)
 
 
 def declined(b: BlindBehaviour, reason: str) -> Status:

@@ -84,8 +84,7 @@ SCAN_PORT = Port("ScanProgress", "The scan's lines and where it is.")
 
 def scan_of(b: BlindBehaviour) -> ScanProgress | None:
     """The scan on the behaviour's ``scan_state`` port (None if there is none)."""
-    s = b.read("scan_state", None)
-    return s if isinstance(s, ScanProgress) else None
+    return b.read_as("scan_state", ScanProgress)
 
 
 @dataclass(frozen=True)

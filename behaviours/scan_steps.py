@@ -46,6 +46,20 @@ __all__ = [
 ]
 
 
+def contact_found(b: BlindBehaviour, s: ScanProgress, ports: tuple[str, str], what: str) -> Status:
+    """SUCCESS with the scan's contact written (its point and the line's direction on
+    ``ports``) and said in an ``ft_contact`` event (``what at (x, y)``)."""
+    p = s.contact.xyz[:2].copy()
+    v = s.line.direction
+    b.write(ports[0], p)
+    b.write(ports[1], v)
+    b.emit(
+        EventKind.FT_CONTACT, f"{what} at ({p[0]:.3f}, {p[1]:.3f})", p=p, v=v, force=s.contact_force
+    )
+    b.feedback_message = f"{ports[0]} found"
+    return Status.SUCCESS
+
+
 # --------------------------------------------------------------------------- the linear scan
 
 
@@ -172,21 +186,9 @@ class ScanResult(BlindBehaviour):
         if s is None:
             return self.fail("no scan lines (PlanScanLines runs first)")
         if s.outcome is LineOutcome.CONTACT and s.contact is not None and s.line is not None:
-            p1 = s.contact.xyz[:2].copy()
-            v1 = s.line.direction
-            self.write("p1", p1)
-            self.write("v1", v1)
             self.write("probe_z", float(s.probe_z))
             self.write("scan_line", s.line)
-            self.emit(
-                EventKind.FT_CONTACT,
-                f"scan line {s.line.index + 1}: contact at ({p1[0]:.3f}, {p1[1]:.3f})",
-                p=p1,
-                v=v1,
-                force=s.contact_force,
-            )
-            self.feedback_message = "p1 found"
-            return Status.SUCCESS
+            return contact_found(self, s, ("p1", "v1"), f"scan line {s.line.index + 1}: contact")
         already, s.done = s.done, True
         if already:  # ticked again by a retry: fail quietly, the reason was given
             self.feedback_message = "every scan line already done"
@@ -307,19 +309,7 @@ class OrthogonalResult(BlindBehaviour):
         if not isinstance(s, ScanProgress) or s.line is None:
             return self.fail("no orthogonal line (PlanOrthogonalScan runs first)")
         if s.outcome is LineOutcome.CONTACT and s.contact is not None:
-            p2 = s.contact.xyz[:2].copy()
-            v2 = s.line.direction
-            self.write("p2", p2)
-            self.write("v2", v2)
-            self.emit(
-                EventKind.FT_CONTACT,
-                f"orthogonal contact at ({p2[0]:.3f}, {p2[1]:.3f})",
-                p=p2,
-                v=v2,
-                force=s.contact_force,
-            )
-            self.feedback_message = "p2 found"
-            return Status.SUCCESS
+            return contact_found(self, s, ("p2", "v2"), "orthogonal contact")
         if s.outcome is LineOutcome.LANDED:
             return self.fail("orthogonal probe landed on something: p1 discarded")
         if s.outcome is LineOutcome.REFUSED:

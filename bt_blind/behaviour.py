@@ -219,6 +219,11 @@ class BlindBehaviour(py_trees.behaviour.Behaviour):
             bb.unregister_key(key=key, clear=False, update_namespace_cache=False)
         del py_trees.blackboard.Blackboard.clients[bb.unique_identifier]
 
+    def read_as(self, port: str, cls: type[T]) -> T | None:
+        """The value on ``port`` if it is a ``cls`` (a step's typed state), else None."""
+        v = self.read(port, None)
+        return v if isinstance(v, cls) else None
+
     def write(self, port: str, value: Any) -> None:
         """Set an output port's key."""
         self.bb.set(self.keys[port], value, overwrite=True)
